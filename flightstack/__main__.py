@@ -1,0 +1,3 @@
+from flightstack.cli import main
+
+raise SystemExit(main())

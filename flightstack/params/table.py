@@ -1,0 +1,170 @@
+"""Parameter metadata and the table that holds the live values.
+
+Names follow ArduPilot's rules (UPPER_SNAKE, at most 16 characters, module prefix such as POS_,
+ATT_, TFB_, FS_, SIM_), so the MAVLink parameter protocol can carry them unchanged. Values are
+always range-checked; a rejected set raises ParamError and leaves the table as it was.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tempfile
+import tomllib
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+from typing import Callable, Iterable, Iterator
+
+_NAME = re.compile(r"^[A-Z][A-Z0-9]*_[A-Z0-9_]+$")
+
+
+class ParamType(Enum):
+    INT = "int"
+    FLOAT = "float"
+
+
+class ParamError(ValueError):
+    """An unknown name, a value out of range, NaN, or a malformed parameter file."""
+
+
+@dataclass(frozen=True, slots=True)
+class ParamDef:
+    name: str
+    type: ParamType
+    unit: str  # SI unit, or "" for dimensionless / enumerations / flags
+    min: float
+    max: float
+    default: float
+    description: str
+
+    def __post_init__(self) -> None:
+        if len(self.name) > 16 or not _NAME.match(self.name):
+            raise ParamError(f"{self.name!r}: parameter names are UPPER_SNAKE, <= 16 chars, with a module prefix")
+        if not (self.min <= self.default <= self.max):
+            raise ParamError(f"{self.name}: default {self.default} outside [{self.min}, {self.max}]")
+        if self.type is ParamType.INT and any(float(v) != int(v) for v in (self.min, self.max, self.default)):
+            raise ParamError(f"{self.name}: integer parameter with non-integer bounds or default")
+
+    def coerce(self, value: float) -> float | int:
+        """The value as this parameter stores it, or ParamError naming the parameter."""
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ParamError(f"{self.name}: {value!r} is not a number") from None
+        if math.isnan(v) or math.isinf(v):
+            raise ParamError(f"{self.name}: {value!r} is not a finite number")
+        if self.type is ParamType.INT:
+            if v != round(v):
+                raise ParamError(f"{self.name}: {value!r} is not an integer")
+            v = int(round(v))
+        if not (self.min <= v <= self.max):
+            unit = f" {self.unit}" if self.unit else ""
+            raise ParamError(f"{self.name}: {value!r} outside [{self.min:g}, {self.max:g}]{unit}")
+        return v
+
+
+Listener = Callable[[str, float | int], None]
+
+
+class ParamTable:
+    """Ordered parameters: definitions fixed at construction order, values mutable by `set`."""
+
+    def __init__(self, defs: Iterable[ParamDef] = ()) -> None:
+        self._defs: dict[str, ParamDef] = {}
+        self._values: dict[str, float | int] = {}
+        self._listeners: list[Listener] = []
+        self.add(defs)
+
+    # -- definitions ---------------------------------------------------------------------------
+    def add(self, defs: Iterable[ParamDef]) -> None:
+        """Register more parameters (e.g. the SIM_ set of the simulated world)."""
+        for d in defs:
+            if d.name in self._defs:
+                raise ParamError(f"{d.name}: defined twice")
+            self._defs[d.name] = d
+            self._values[d.name] = d.coerce(d.default)
+
+    def definition(self, name: str) -> ParamDef:
+        try:
+            return self._defs[name]
+        except KeyError:
+            raise ParamError(f"{name!r}: no such parameter") from None
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._defs
+
+    def __iter__(self) -> Iterator[ParamDef]:
+        return iter(self._defs.values())
+
+    def __len__(self) -> int:
+        return len(self._defs)
+
+    def names(self) -> list[str]:
+        return list(self._defs)
+
+    # -- values --------------------------------------------------------------------------------
+    def __getitem__(self, name: str) -> float | int:
+        try:
+            return self._values[name]
+        except KeyError:
+            raise ParamError(f"{name!r}: no such parameter") from None
+
+    def set(self, name: str, value: float) -> float | int:
+        """Range-check and store; notify listeners. Returns the stored value."""
+        v = self.definition(name).coerce(value)
+        self._values[name] = v
+        for listener in self._listeners:
+            listener(name, v)
+        return v
+
+    def update(self, values: dict[str, float]) -> None:
+        """Set several at once: all are checked first, so a bad one changes nothing."""
+        checked = {n: self.definition(n).coerce(v) for n, v in values.items()}
+        for n, v in checked.items():
+            self.set(n, v)
+
+    def subscribe(self, listener: Listener) -> None:
+        """Call `listener(name, value)` after every accepted set."""
+        self._listeners.append(listener)
+
+    def snapshot(self) -> dict[str, float | int]:
+        return dict(self._values)
+
+    # -- files ---------------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike) -> None:
+        """Write every value as TOML, atomically (temp file + rename), so a crash never leaves half a file."""
+        path = Path(path)
+        lines = ["# flightstack parameters", ""]
+        for d in self._defs.values():
+            v = self._values[d.name]
+            unit = f" [{d.unit}]" if d.unit else ""
+            lines.append(f"{d.name} = {v!r}  # {d.description}{unit}")
+        fd, tmp = tempfile.mkstemp(prefix=path.name, dir=path.parent or ".")
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write("\n".join(lines) + "\n")
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            os.unlink(tmp)
+            raise
+
+    def load(self, path: str | os.PathLike) -> None:
+        """Read NAME = value pairs; a missing file, bad TOML, unknown name or bad value changes nothing."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise ParamError(f"{path}: no such parameter file") from None
+        except tomllib.TOMLDecodeError as e:
+            raise ParamError(f"{path}: not valid TOML: {e}") from None
+        bad = [k for k, v in data.items() if isinstance(v, dict)]
+        if bad:
+            raise ParamError(f"{path}: {bad[0]!r} is a table; parameter files hold NAME = value pairs")
+        try:
+            self.update(data)
+        except ParamError as e:
+            raise ParamError(f"{path}: {e}") from None

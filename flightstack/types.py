@@ -1,0 +1,110 @@
+"""Typed, frozen messages passed between the loops, and between the world and the flight stack.
+
+Conventions (one for the whole project; see docs/architecture.md):
+- SI units everywhere: metres, seconds, radians, newtons, volts, amperes.
+- World frame NED (x north, y east, z down), MAVLink's LOCAL_NED; body frame FRD
+  (x forward, y right, z down). Quaternions are (w, x, y, z), rotating body vectors into NED.
+- Time stamps are integer microseconds of simulated (or hardware) time since boot: `t_us`.
+- Per-rotor values are tuples ordered by rotor index (ArduCopter quad-X numbering for the quad:
+  0 front-right, 1 rear-left, 2 front-left, 3 rear-right; for a rig, 0 is the rotor on the +x
+  end of the beam and 1 the rotor on the -x end).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class ImuSample:
+    """Fused attitude and rates (BNO055-style), at the IMU rate."""
+
+    t_us: int
+    roll: float  # rad
+    pitch: float  # rad
+    yaw: float  # rad
+    rates: Vec3  # body rates p, q, r, rad/s, FRD
+    accel: Vec3  # specific force, m/s^2, FRD (gravity not removed: at rest about (0, 0, -9.81))
+
+
+@dataclass(frozen=True, slots=True)
+class MocapSample:
+    """One motion-capture pose, stamped with the time the frame was exposed (not delivered)."""
+
+    t_us: int
+    position: Vec3  # m, NED
+    q: Quat  # body FRD -> NED
+
+
+@dataclass(frozen=True, slots=True)
+class LoadCellSample:
+    """Tared thrust reading of every rotor's load cell from one ADC conversion round."""
+
+    t_us: int
+    thrust: tuple[float, ...]  # N, positive = rotor pulling the airframe up (against gravity)
+    healthy: tuple[bool, ...]  # False when the cell reads saturated, stuck or absent
+
+
+@dataclass(frozen=True, slots=True)
+class PowerSample:
+    """INA226-style bus reading."""
+
+    t_us: int
+    voltage: float  # V
+    current: float  # A
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """The flight stack's estimate of the vehicle, used by the position and attitude loops."""
+
+    t_us: int
+    position: Vec3  # m, NED
+    velocity: Vec3  # m/s, NED
+    roll: float  # rad
+    pitch: float  # rad
+    yaw: float  # rad
+    rates: Vec3  # rad/s, FRD
+
+
+@dataclass(frozen=True, slots=True)
+class PositionSetpoint:
+    t_us: int
+    position: Vec3  # m, NED
+    velocity: Vec3 = (0.0, 0.0, 0.0)  # m/s, NED feed-forward
+    yaw: float = 0.0  # rad
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeSetpoint:
+    t_us: int
+    roll: float  # rad
+    pitch: float  # rad
+    yaw: float  # rad
+    thrust: float  # N, collective (sum over rotors), positive up
+
+
+@dataclass(frozen=True, slots=True)
+class TorqueDemand:
+    t_us: int
+    torque: Vec3  # N m, body FRD (roll, pitch, yaw)
+    thrust: float  # N, collective
+
+
+@dataclass(frozen=True, slots=True)
+class ThrustTargets:
+    """Per-rotor thrust the attitude loop asks of the thrust loops."""
+
+    t_us: int
+    thrust: tuple[float, ...]  # N
+
+
+@dataclass(frozen=True, slots=True)
+class MotorCommands:
+    """Normalised ESC throttle per rotor, 0 (stopped) .. 1 (full PWM)."""
+
+    t_us: int
+    throttle: tuple[float, ...]
