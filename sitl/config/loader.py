@@ -1,0 +1,100 @@
+"""Load a world parameter file against the schema the code expects.
+
+A file is TOML whose leaves are `name = { value = <number or array>, unit = "<unit>", source = "<where
+it came from>" }`, grouped in tables. The caller passes a schema of dotted keys -> Spec; every key
+must be present, carry exactly the expected unit and a non-empty source, and satisfy the Spec's
+bounds. Errors name the file and the key. Keys in the file that the schema does not know are errors
+too: a typo must not silently fall back to a default.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+
+class ConfigError(ValueError):
+    """A missing, malformed or out-of-range world parameter; the message names the key."""
+
+
+@dataclass(frozen=True, slots=True)
+class Spec:
+    unit: str  # expected unit string, e.g. "kg", "m", "N/(rad/s)^2", "" for dimensionless
+    min: float = -math.inf  # inclusive bounds, applied to every element of an array value
+    max: float = math.inf
+    length: int | None = None  # arrays: required element count (None: scalar)
+    positive: bool = False  # strictly > 0 (masses, inertias, resistances, rates)
+
+
+def _flatten(table: Mapping, prefix: str = "") -> dict[str, Mapping]:
+    leaves: dict[str, Mapping] = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping) and "value" in v:
+            leaves[key] = v
+        elif isinstance(v, Mapping):
+            leaves.update(_flatten(v, key + "."))
+        else:
+            raise ConfigError(f"{key}: expected {{ value = ..., unit = ..., source = ... }}, got {v!r}")
+    return leaves
+
+
+def _resolve(name: str | Path) -> tuple[str, str]:
+    """A bare name (e.g. "quad") is a file shipped in sitl/config; anything else is a path."""
+    p = Path(name)
+    if p.suffix != ".toml" and p.parent == Path("."):
+        res = resources.files("sitl.config").joinpath(f"{p.name}.toml")
+        if not res.is_file():
+            raise ConfigError(f"{name}: no shipped parameter file sitl/config/{p.name}.toml")
+        return str(res), res.read_text()
+    try:
+        return str(p), p.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: no such parameter file") from None
+
+
+def load_config(name: str | Path, schema: Mapping[str, Spec]) -> dict[str, float | np.ndarray]:
+    """Values of every schema key (floats, or float64 arrays for Specs with a length)."""
+    where, text = _resolve(name)
+    try:
+        leaves = _flatten(tomllib.loads(text))
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{where}: not valid TOML: {e}") from None
+    except ConfigError as e:
+        raise ConfigError(f"{where}: {e}") from None
+    unknown = sorted(set(leaves) - set(schema))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}")
+    out: dict[str, float | np.ndarray] = {}
+    for key, spec in schema.items():
+        if key not in leaves:
+            raise ConfigError(f"{where}: missing key {key!r} [{spec.unit}]")
+        leaf = leaves[key]
+        unit, source = leaf.get("unit"), leaf.get("source")
+        if unit != spec.unit:
+            raise ConfigError(f"{where}: {key}: unit {unit!r}, expected {spec.unit!r}")
+        if not isinstance(source, str) or not source.strip():
+            raise ConfigError(f"{where}: {key}: no source given")
+        raw = leaf["value"]
+        try:
+            arr = np.asarray(raw, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{where}: {key}: {raw!r} is not a number") from None
+        if spec.length is None and arr.ndim != 0:
+            raise ConfigError(f"{where}: {key}: expected a number, got {raw!r}")
+        if spec.length is not None and arr.shape != (spec.length,):
+            raise ConfigError(f"{where}: {key}: expected {spec.length} numbers, got {raw!r}")
+        if not np.all(np.isfinite(arr)):
+            raise ConfigError(f"{where}: {key}: {raw!r} is not finite")
+        if spec.positive and np.any(arr <= 0):
+            raise ConfigError(f"{where}: {key}: {raw!r} must be > 0 [{spec.unit}]")
+        if np.any(arr < spec.min) or np.any(arr > spec.max):
+            raise ConfigError(f"{where}: {key}: {raw!r} outside [{spec.min:g}, {spec.max:g}] [{spec.unit}]")
+        out[key] = float(arr) if spec.length is None else arr
+    return out
