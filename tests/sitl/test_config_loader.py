@@ -1,0 +1,61 @@
+"""World parameter files: value + unit + source per leaf, checked against the code's schema."""
+
+import re
+
+import numpy as np
+import pytest
+
+from sitl.config import ConfigError, Spec, load_config
+
+SCHEMA = {
+    "body.mass": Spec("kg", positive=True),
+    "body.arm": Spec("m", length=3, min=0.0),
+    "motor.kv_ratio": Spec("", min=0.0, max=1.0),
+}
+
+GOOD = """
+[body]
+mass = { value = 0.55, unit = "kg", source = "measured" }
+arm = { value = [0.1, 0.1, 0.2], unit = "m", source = "CAD" }
+[motor]
+kv_ratio = { value = 0.5, unit = "", source = "chosen: mid-range" }
+"""
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "w.toml"
+    p.write_text(text)
+    return p
+
+
+def test_good_file_loads_values(tmp_path):
+    cfg = load_config(_write(tmp_path, GOOD), SCHEMA)
+    assert cfg["body.mass"] == 0.55
+    np.testing.assert_array_equal(cfg["body.arm"], [0.1, 0.1, 0.2])
+
+
+@pytest.mark.parametrize(
+    "old,new,fragment",
+    [
+        ('mass = { value = 0.55, unit = "kg", source = "measured" }\n', "", "missing key 'body.mass'"),
+        ('unit = "kg"', 'unit = "g"', "body.mass: unit 'g', expected 'kg'"),
+        ("value = 0.55", "value = -0.55", "body.mass: -0.55 must be > 0"),
+        ('source = "measured"', 'source = ""', "body.mass: no source"),
+        ("[0.1, 0.1, 0.2]", "[0.1, 0.1]", "body.arm: expected 3 numbers"),
+        ("value = 0.5,", "value = 1.5,", "motor.kv_ratio: 1.5 outside"),
+        ("value = 0.55", 'value = "heavy"', "body.mass: 'heavy' is not a number"),
+        ("[motor]", "[motor]\nextra = { value = 1, unit = \"\", source = \"x\" }", "unknown key 'motor.extra'"),
+        ("[motor]", "[motor", "not valid TOML"),
+    ],
+)
+def test_bad_file_names_the_key(tmp_path, old, new, fragment):
+    assert old in GOOD
+    with pytest.raises(ConfigError, match=re.escape(fragment)):
+        load_config(_write(tmp_path, GOOD.replace(old, new, 1)), SCHEMA)
+
+
+def test_missing_file_and_unknown_shipped_name(tmp_path):
+    with pytest.raises(ConfigError, match="no such parameter file"):
+        load_config(tmp_path / "absent.toml", SCHEMA)
+    with pytest.raises(ConfigError, match="no shipped parameter file"):
+        load_config("no_such_vehicle", SCHEMA)
