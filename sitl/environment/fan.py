@@ -1,0 +1,245 @@
+"""The disturbance fan: a round turbulent jet whose axis and outlet are placed in the world.
+
+Mean field (round turbulent jet, Pope, "Turbulent Flows", 2000, sec. 5.1; Rajaratnam, "Turbulent
+Jets", 1976; propeller-jet constants of Fuehrer & Roemisch as reviewed by Lam et al. 2011): along
+the axis the velocity equals the exit velocity U_j inside the core (x <= x_c = core_length*d) and
+decays as U_c = U_j * B d / (x - x_0) beyond it, the virtual origin x_0 = x_c - B d making the two
+meet; across it the profile is Gaussian, U = U_c exp(-ln2 (r / r_half)^2), with
+r_half = max(d/2, S (x - x_0)). Throttle maps linearly to the speed at the test position
+(test_distance on the axis): 0-100 % -> 0-test_speed (the paper's anemometer shape is not given
+beyond its end points, so linear is the documented choice); the exit velocity follows the command
+with a first-order spin-up lag.
+
+Turbulence: three unit-variance first-order (Ornstein-Uhlenbeck) processes, exact discretisation,
+one time scale, scaled at each point by intensity * local mean speed; spatially coherent over the
+vehicle (a rotor-sized vehicle sits well inside one eddy of a jet this size).
+
+The step schedule (ascending 10 %..100 %, top held, descending 90 %..10 %, then 0 % settled air) is
+a pure function of the integer microseconds since the schedule started.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from sitl.config import Spec, load_config
+from sitl.environment.noise import NoiseBlock, take_row
+
+SCHEMA = {
+    "jet.diameter": Spec("m", positive=True),
+    "jet.test_distance": Spec("m", positive=True),
+    "jet.test_speed": Spec("m/s", positive=True),
+    "jet.decay_constant": Spec("", positive=True),
+    "jet.spreading_rate": Spec("", positive=True, max=1.0),
+    "jet.core_length": Spec("", min=0.0),
+    "jet.turbulence_intensity": Spec("", min=0.0, max=2.0),
+    "jet.turbulence_time": Spec("s", positive=True),
+    "jet.spinup_time": Spec("s", positive=True),
+    "schedule.step": Spec("", min=0.01, max=1.0),
+    "schedule.step_time": Spec("s", min=0.001),
+    "schedule.top_hold": Spec("s", min=0.0),
+    "schedule.settle_time": Spec("s", min=0.0),
+}
+
+# parameter array indices
+P_D, P_L, P_UT, P_B, P_S, P_CORE, P_TI, P_TT, P_TAU, P_STEP, P_STEP_US, P_HOLD_US, P_SETTLE_US, P_N_UP = range(14)
+N_PARAMS = 14
+
+# state array indices (state[0] is the noise cursor, see sitl.environment.noise)
+S_CURSOR, S_CMD, S_LEVEL, S_SCHED_T0 = range(4)
+S_TURB = 4  # 3 unit-variance turbulence components: axial, lateral 1, lateral 2
+S_OUTLET = 7  # outlet centre, NED (3)
+S_AXIS = 10  # unit jet axis, NED (3)
+S_LAT1 = 13  # unit lateral axes completing (axis, lat1, lat2) (3 + 3)
+S_LAT2 = 16
+N_STATE = 19
+NOISE_COLS = 3
+
+
+def load_fan_params(name: str = "fan") -> np.ndarray:
+    """Parameter array (indices P_*) from a fan parameter file."""
+    c = load_config(name, SCHEMA)
+    n_up = round(1.0 / c["schedule.step"])
+    if abs(n_up * c["schedule.step"] - 1.0) > 1e-9:
+        raise ValueError(f"{name}: schedule.step {c['schedule.step']} must divide 100 % into whole steps")
+    p = np.zeros(N_PARAMS)
+    p[P_D], p[P_L], p[P_UT] = c["jet.diameter"], c["jet.test_distance"], c["jet.test_speed"]
+    p[P_B], p[P_S], p[P_CORE] = c["jet.decay_constant"], c["jet.spreading_rate"], c["jet.core_length"]
+    p[P_TI], p[P_TT], p[P_TAU] = c["jet.turbulence_intensity"], c["jet.turbulence_time"], c["jet.spinup_time"]
+    p[P_STEP] = c["schedule.step"]
+    p[P_STEP_US] = round(c["schedule.step_time"] * 1e6)
+    p[P_HOLD_US] = round(c["schedule.top_hold"] * 1e6)
+    p[P_SETTLE_US] = round(c["schedule.settle_time"] * 1e6)
+    p[P_N_UP] = n_up
+    return p
+
+
+@njit(cache=True)
+def jet_speed(params, level, x, r):
+    """Mean jet speed (m/s) at axial distance `x` (m) from the outlet and radius `r` (m).
+
+    `level` is the fraction 0..1 of full throttle the jet currently runs at; at the test position
+    (x = test_distance, r = 0) the speed is level * test_speed. Zero behind the outlet plane.
+    """
+    if x < 0.0 or level <= 0.0:
+        return 0.0
+    d = params[P_D]
+    x_core = params[P_CORE] * d
+    x0 = x_core - params[P_B] * d
+    u_exit = level * params[P_UT] / _centreline_decay(params, params[P_L], x_core, x0)
+    r_half = max(0.5 * d, params[P_S] * (x - x0))
+    return u_exit * _centreline_decay(params, x, x_core, x0) * math.exp(-math.log(2.0) * (r / r_half) ** 2)
+
+
+@njit(cache=True)
+def _centreline_decay(params, x, x_core, x0):
+    """U_c / U_j at axial distance x: 1 in the potential core, B d / (x - x0) beyond."""
+    if x <= x_core:
+        return 1.0
+    return params[P_B] * params[P_D] / (x - x0)
+
+
+@njit(cache=True)
+def fan_wind(state, params, point, out):
+    """Wind velocity (m/s, NED) the fan produces at `point` (NED, m), written into `out` (3).
+
+    Mean jet velocity along the axis plus turbulence (intensity x local mean speed, components
+    along the axis and the two lateral axes). Does not change `state`.
+    """
+    dx = point[0] - state[S_OUTLET]
+    dy = point[1] - state[S_OUTLET + 1]
+    dz = point[2] - state[S_OUTLET + 2]
+    x = dx * state[S_AXIS] + dy * state[S_AXIS + 1] + dz * state[S_AXIS + 2]
+    rx = dx - x * state[S_AXIS]
+    ry = dy - x * state[S_AXIS + 1]
+    rz = dz - x * state[S_AXIS + 2]
+    u = jet_speed(params, state[S_LEVEL], x, math.sqrt(rx * rx + ry * ry + rz * rz))
+    s = params[P_TI] * u
+    ua = u + s * state[S_TURB]
+    u1 = s * state[S_TURB + 1]
+    u2 = s * state[S_TURB + 2]
+    for i in range(3):
+        out[i] = ua * state[S_AXIS + i] + u1 * state[S_LAT1 + i] + u2 * state[S_LAT2 + i]
+
+
+@njit(cache=True)
+def fan_schedule_throttle(params, elapsed_us):
+    """Throttle fraction 0..1 of the step schedule `elapsed_us` after it started (0 after its end)."""
+    step_us = np.int64(params[P_STEP_US])
+    n_up = np.int64(params[P_N_UP])
+    up_end = n_up * step_us
+    hold_end = up_end + np.int64(params[P_HOLD_US])
+    down_end = hold_end + (n_up - 1) * step_us
+    if elapsed_us < 0 or elapsed_us >= down_end:
+        return 0.0
+    if elapsed_us < up_end:
+        return (elapsed_us // step_us + 1) * params[P_STEP]
+    if elapsed_us < hold_end:
+        return 1.0
+    return (n_up - 1 - (elapsed_us - hold_end) // step_us) * params[P_STEP]
+
+
+@njit(cache=True)
+def fan_schedule_duration_us(params):
+    """Length (us) of one schedule run including its trailing settled air."""
+    step_us = np.int64(params[P_STEP_US])
+    n_up = np.int64(params[P_N_UP])
+    return (2 * n_up - 1) * step_us + np.int64(params[P_HOLD_US]) + np.int64(params[P_SETTLE_US])
+
+
+@njit(cache=True)
+def fan_step(state, params, noise, t_us, dt):
+    """Advance the fan by one tick of `dt` s ending at `t_us` (in place): schedule, spin-up, turbulence.
+
+    While a schedule runs (state[S_SCHED_T0] >= 0) it sets the throttle command; after its end the
+    command is 0 and the schedule stops. Consumes one noise row (3 normals).
+    """
+    if state[S_SCHED_T0] >= 0.0:
+        elapsed = t_us - np.int64(state[S_SCHED_T0])
+        if elapsed >= fan_schedule_duration_us(params):
+            state[S_SCHED_T0] = -1.0
+            state[S_CMD] = 0.0
+        else:
+            state[S_CMD] = fan_schedule_throttle(params, elapsed)
+    state[S_LEVEL] += (1.0 - math.exp(-dt / params[P_TAU])) * (state[S_CMD] - state[S_LEVEL])
+    a = math.exp(-dt / params[P_TT])
+    b = math.sqrt(1.0 - a * a)
+    row = take_row(state, noise)
+    for i in range(3):
+        state[S_TURB + i] = a * state[S_TURB + i] + b * noise[row, i]
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=np.float64)
+    n = float(np.linalg.norm(v))
+    if v.shape != (3,) or not np.isfinite(n) or n == 0.0:
+        raise ValueError(f"expected a non-zero 3-vector, got {v!r}")
+    return v / n
+
+
+class Fan:
+    """The fan's state, parameters and seeded turbulence; placement and throttle set from Python.
+
+    `state`, `params` and `noise.noise` are the arrays the World hands to `fan_step` / `fan_wind`.
+    The World must call `refill()` at least every `capacity_ticks` ticks.
+    """
+
+    def __init__(self, params: np.ndarray, rng: np.random.Generator, block_ticks: int = 4096):
+        self.params = params
+        self.state = np.zeros(N_STATE)
+        self.state[S_SCHED_T0] = -1.0
+        self.noise = NoiseBlock(rng, block_ticks, NOISE_COLS)
+        # start the turbulence in its stationary distribution
+        self.state[S_TURB : S_TURB + 3] = rng.standard_normal(3)
+        self.place(np.zeros(3), np.array([0.0, 0.0, -1.0]))
+
+    @property
+    def capacity_ticks(self) -> int:
+        return self.noise.rows
+
+    def refill(self) -> None:
+        self.noise.refill(self.state)
+
+    def place(self, test_point, axis) -> None:
+        """Aim the jet along `axis` (NED) so that `test_point` (NED, m) is test_distance downstream."""
+        a = _unit(axis)
+        p = np.asarray(test_point, dtype=np.float64)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"test point must be a finite 3-vector, got {test_point!r}")
+        helper = np.array([0.0, 0.0, 1.0]) if abs(a[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+        l1 = _unit(np.cross(a, helper))
+        self.state[S_OUTLET : S_OUTLET + 3] = p - self.params[P_L] * a
+        self.state[S_AXIS : S_AXIS + 3] = a
+        self.state[S_LAT1 : S_LAT1 + 3] = l1
+        self.state[S_LAT2 : S_LAT2 + 3] = np.cross(a, l1)
+
+    def place_upward_below(self, point) -> None:
+        """Blow straight up (NED -z) onto `point` (a rotor centre, or the quad's hover point)."""
+        self.place(point, np.array([0.0, 0.0, -1.0]))
+
+    def place_crosswind(self, point, towards) -> None:
+        """Blow horizontally onto `point` along the horizontal direction `towards` (NED)."""
+        t = np.asarray(towards, dtype=np.float64)
+        self.place(point, np.array([t[0], t[1], 0.0]))
+
+    def set_throttle(self, percent: float) -> None:
+        """Command a constant throttle (0..100 %); stops a running schedule."""
+        if not 0.0 <= percent <= 100.0:
+            raise ValueError(f"fan throttle {percent!r} outside 0..100 %")
+        self.state[S_SCHED_T0] = -1.0
+        self.state[S_CMD] = percent / 100.0
+
+    def start_schedule(self, t_us: int) -> None:
+        """Run the step schedule from simulated time `t_us`."""
+        self.state[S_SCHED_T0] = float(t_us)
+
+    @property
+    def schedule_duration_us(self) -> int:
+        return int(fan_schedule_duration_us(self.params))
+
+    @property
+    def throttle_percent(self) -> float:
+        return 100.0 * self.state[S_CMD]

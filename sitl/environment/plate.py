@@ -1,0 +1,147 @@
+"""The moving ground-effect plate: its position against time and the surface beneath a point.
+
+Geometry (paper, Sec. ground effect): a horizontal plate `gap_below_rotor` below the exposed rotor
+(at the rig's level attitude), its `length` side along the beam starting `gap_from_seesaw` out from
+the pivot, its `width` side along the travel. The leading edge moves from `start_offset` to
+`end_offset` relative to the rotor centre along the travel direction, waits, returns, waits, for
+`repetitions` cycles, then stays out.
+
+Motion profile (documented choice; the paper gives only distance and duration): each translation
+follows a half-cosine, s = s0 + (s1 - s0)(1 - cos(pi tau / T)) / 2, so the plate starts and stops
+smoothly as a driven carriage does; peak speed is pi/2 times the mean (0.49 m/s for 50 cm in 1.6 s).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from sitl.config import Spec, load_config
+
+SCHEMA = {
+    "geometry.length": Spec("m", positive=True),
+    "geometry.width": Spec("m", positive=True),
+    "geometry.gap_below_rotor": Spec("m", positive=True),
+    "geometry.gap_from_seesaw": Spec("m", min=0.0),
+    "motion.start_offset": Spec("m"),
+    "motion.end_offset": Spec("m"),
+    "motion.travel_time": Spec("s", min=0.001),
+    "motion.wait_time": Spec("s", min=0.0),
+    "motion.repetitions": Spec("", min=1.0, max=1e6),
+}
+
+P_LENGTH, P_WIDTH, P_GAP_Z, P_GAP_PIVOT, P_S0, P_S1, P_TRAVEL_US, P_WAIT_US, P_REPS = range(9)
+N_PARAMS = 9
+
+# state: leading-edge offset now, cycle start (-1: idle), plate top z and ground z (NED, m),
+# rotor centre (N, E), unit beam direction (N, E, pivot -> rotor), unit travel direction (N, E),
+# along-beam coordinate of the plate's inner edge relative to the rotor centre
+S_LEAD, S_T0, S_Z_TOP, S_Z_GROUND, S_RN, S_RE, S_BN, S_BE, S_TN, S_TE, S_INNER = range(11)
+N_STATE = 11
+
+
+def load_plate_params(name: str = "plate") -> np.ndarray:
+    """Parameter array (indices P_*) from a plate parameter file."""
+    c = load_config(name, SCHEMA)
+    if c["motion.repetitions"] != round(c["motion.repetitions"]):
+        raise ValueError(f"{name}: motion.repetitions must be a whole number, got {c['motion.repetitions']}")
+    p = np.zeros(N_PARAMS)
+    p[P_LENGTH], p[P_WIDTH] = c["geometry.length"], c["geometry.width"]
+    p[P_GAP_Z], p[P_GAP_PIVOT] = c["geometry.gap_below_rotor"], c["geometry.gap_from_seesaw"]
+    p[P_S0], p[P_S1] = c["motion.start_offset"], c["motion.end_offset"]
+    p[P_TRAVEL_US] = round(c["motion.travel_time"] * 1e6)
+    p[P_WAIT_US] = round(c["motion.wait_time"] * 1e6)
+    p[P_REPS] = c["motion.repetitions"]
+    return p
+
+
+@njit(cache=True)
+def plate_cycle_duration_us(params):
+    """Length (us) of one in-wait-out-wait cycle."""
+    return 2 * (np.int64(params[P_TRAVEL_US]) + np.int64(params[P_WAIT_US]))
+
+
+@njit(cache=True)
+def plate_lead_offset(params, elapsed_us):
+    """Leading-edge offset (m) from the rotor centre along the travel, `elapsed_us` into the cycles.
+
+    start_offset before the start and after the last repetition.
+    """
+    s0, s1 = params[P_S0], params[P_S1]
+    cycle = plate_cycle_duration_us(params)
+    if elapsed_us < 0 or elapsed_us >= cycle * np.int64(params[P_REPS]):
+        return s0
+    travel = np.int64(params[P_TRAVEL_US])
+    wait = np.int64(params[P_WAIT_US])
+    t = elapsed_us % cycle
+    if t < travel:
+        return s0 + (s1 - s0) * 0.5 * (1.0 - math.cos(math.pi * t / travel))
+    if t < travel + wait:
+        return s1
+    if t < 2 * travel + wait:
+        return s1 + (s0 - s1) * 0.5 * (1.0 - math.cos(math.pi * (t - travel - wait) / travel))
+    return s0
+
+
+@njit(cache=True)
+def plate_step(state, params, t_us):
+    """Move the plate to its position at `t_us` (in place); idle plates stay at start_offset."""
+    if state[S_T0] >= 0.0:
+        state[S_LEAD] = plate_lead_offset(params, t_us - np.int64(state[S_T0]))
+
+
+@njit(cache=True)
+def plate_surface_z(state, params, point):
+    """NED z (m, down positive) of the surface beneath `point`: the plate top where `point` is over
+    the plate and above it, else the ground (state's ground z, +inf for a rig standing high)."""
+    dn = point[0] - state[S_RN]
+    de = point[1] - state[S_RE]
+    along = dn * state[S_BN] + de * state[S_BE]
+    across = dn * state[S_TN] + de * state[S_TE]
+    lead = state[S_LEAD]
+    inner = state[S_INNER]
+    over = inner <= along <= inner + params[P_LENGTH] and lead - params[P_WIDTH] <= across <= lead
+    if over and point[2] < state[S_Z_TOP]:
+        return state[S_Z_TOP]
+    return state[S_Z_GROUND]
+
+
+class Plate:
+    """The plate's state and parameters; placed under a rig rotor and started from Python."""
+
+    def __init__(self, params: np.ndarray, ground_z: float = math.inf):
+        self.params = params
+        self.state = np.zeros(N_STATE)
+        self.state[S_T0] = -1.0
+        self.state[S_LEAD] = params[P_S0]
+        self.state[S_Z_GROUND] = ground_z
+        self.state[S_Z_TOP] = math.inf
+        self.state[S_INNER] = math.inf  # not placed: over nothing
+
+    def place(self, rotor_centre, pivot, travel) -> None:
+        """Put the plate under `rotor_centre` (NED, m) of a rig pivoting at `pivot` (NED, m),
+        travelling along the horizontal direction `travel` (NED), which must cross the beam."""
+        r = np.asarray(rotor_centre, dtype=np.float64)
+        b = r[:2] - np.asarray(pivot, dtype=np.float64)[:2]
+        t = np.asarray(travel, dtype=np.float64)[:2]
+        if np.linalg.norm(b) == 0.0 or np.linalg.norm(t) == 0.0:
+            raise ValueError("plate placement needs a rotor away from the pivot and a horizontal travel direction")
+        reach = float(np.linalg.norm(b))
+        b, t = b / reach, t / np.linalg.norm(t)
+        if abs(float(b @ t)) > 1e-6:
+            raise ValueError(f"plate travel {travel!r} must be perpendicular to the beam {b!r}")
+        self.state[S_RN], self.state[S_RE] = r[0], r[1]
+        self.state[S_BN], self.state[S_BE] = b
+        self.state[S_TN], self.state[S_TE] = t
+        self.state[S_Z_TOP] = r[2] + self.params[P_GAP_Z]
+        self.state[S_INNER] = self.params[P_GAP_PIVOT] - reach
+
+    def start(self, t_us: int) -> None:
+        """Begin the in/out cycles at simulated time `t_us`."""
+        self.state[S_T0] = float(t_us)
+
+    @property
+    def sequence_duration_us(self) -> int:
+        return int(plate_cycle_duration_us(self.params) * self.params[P_REPS])
