@@ -1,0 +1,136 @@
+"""Per-rotor thrust loop (500 Hz) on the filtered load-cell thrust, and its bypass.
+
+Closed loop (TFB on), per rotor:
+    u = ff(T*) + Kp (T* - Tf) + I - Kd dTf/dt,       I += Ki (T* - Tf) dt
+with Tf the Butterworth-filtered load-cell thrust (updated at the 320 Hz ADC rate and held in
+between, so the motor command is over-sampled as in the paper), ff the static thrust map
+(thrust_map.py), derivative on the measurement (a set-point step gives no derivative kick), the
+integrator clamped to +/-IMAX and frozen while the output saturates in the error's direction.
+
+Bypass (TFB off, the paper's "classic RPM controller"): a linear gain stage around the operating
+thrust T0 (the base thrust the outer loop commands per rotor, floored at OP_MIN):
+    u = ff(T0) + G (T* - T0),     G = d ff / dT at T0.
+Why G: in calm air the closed loop settles where Tf = T*, i.e. its integrator and P/D terms go to
+zero and u = ff(T*); its steady-state gain from thrust target to throttle at T0 is therefore
+ff'(T0) = G, and from thrust target to thrust it is 1. The bypass has the same throttle gain G, so the
+outer loops see the same gain (1 N per N at T0) in either mode; only the feedback differs.
+
+Switching without a bump, per rotor, at any tick:
+- closed -> bypass: the last closed-loop output minus the bypass output is kept as an offset that
+  decays with the time constant TFB_XFADE (exact continuity at the switch, pure bypass after);
+- bypass -> closed: the integrator is seeded so the first closed-loop output equals the last
+  bypass output (exact unless the seed exceeds IMAX).
+Disarmed: throttle 0, integrator and offset cleared.
+
+Everything is compiled scalar code over one rotor's state row and the shared parameter array.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from flightstack.control.butterworth import sos_step
+from flightstack.control.thrust_map import throttle_for_thrust, throttle_slope
+
+# one rotor's state row
+S_I = 0  # integrator, throttle units
+S_MEAS = 1  # filtered load-cell thrust, N
+S_RATE = 2  # its rate of change between ADC samples, N/s
+S_MODE = 3  # mode used at the last step: 1 thrust feedback, 0 bypass
+S_OFFS = 4  # bypass handover offset, throttle units
+S_OUT = 5  # last throttle output
+S_TARGET = 6  # last thrust target, N (for logging)
+N_STATE = 7
+
+# the shared parameter array
+P_KP = 0  # 1/N
+P_KI = 1  # 1/(N s)
+P_KD = 2  # s/N
+P_IMAX = 3  # throttle
+P_OMIN = 4  # throttle
+P_OMAX = 5  # throttle
+P_KT = 6  # N/(rad/s)^2
+P_KQ = 7  # N m/(rad/s)^2
+P_LAM = 8  # V s/rad
+P_RES = 9  # ohm
+P_VBUS = 10  # V, latest bus voltage (power monitor) or the nominal one
+P_XFADE = 11  # s, handover time constant
+P_OPMIN = 12  # N, floor of the bypass operating thrust
+P_ARMED = 13  # 1 armed, 0 disarmed
+N_PARAM = 14
+
+
+def new_state(n_rotors: int) -> np.ndarray:
+    st = np.zeros((n_rotors, N_STATE))
+    st[:, S_MODE] = 1.0
+    return st
+
+
+@njit(cache=True)
+def _clip(x, lo, hi):
+    return lo if x < lo else (hi if x > hi else x)
+
+
+@njit(cache=True)
+def bypass_gain(base, p):
+    """G of the bypass, 1/N: the closed loop's steady-state throttle gain at the operating thrust."""
+    t0 = max(base, p[P_OPMIN])
+    return throttle_slope(t0, p[P_KT], p[P_KQ], p[P_LAM], p[P_RES], p[P_VBUS])
+
+
+@njit(cache=True)
+def feed_forward(thrust, p):
+    return throttle_for_thrust(thrust, p[P_KT], p[P_KQ], p[P_LAM], p[P_RES], p[P_VBUS])
+
+
+@njit(cache=True)
+def loadcell_update(st, sos, zi, thrust, fs):
+    """A new load-cell sample (N) through the Butterworth filter; holds Tf and dTf/dt in `st`."""
+    y = sos_step(sos, zi, thrust)
+    st[S_RATE] = (y - st[S_MEAS]) * fs
+    st[S_MEAS] = y
+    return y
+
+
+@njit(cache=True)
+def thrust_step(st, p, enabled, target, base, dt):
+    """One thrust-loop period for one rotor: returns the throttle (0..1) and updates `st`.
+
+    enabled: 1.0 thrust feedback, 0.0 bypass; target: thrust target N; base: the per-rotor
+    operating (base) thrust N of the outer loop, used by the bypass."""
+    st[S_TARGET] = target
+    if p[P_ARMED] < 0.5:
+        st[S_I] = 0.0
+        st[S_OFFS] = 0.0
+        st[S_OUT] = 0.0
+        st[S_MODE] = enabled
+        return 0.0
+    omin = p[P_OMIN]
+    omax = p[P_OMAX]
+    if enabled > 0.5:
+        e = target - st[S_MEAS]
+        pd = feed_forward(target, p) + p[P_KP] * e - p[P_KD] * st[S_RATE]
+        imax = p[P_IMAX]
+        if st[S_MODE] < 0.5:
+            st[S_I] = _clip(st[S_OUT] - pd, -imax, imax)
+        raw = pd + st[S_I]
+        u = _clip(raw, omin, omax)
+        if not ((raw >= omax and e > 0.0) or (raw <= omin and e < 0.0)):
+            st[S_I] = _clip(st[S_I] + p[P_KI] * e * dt, -imax, imax)
+        st[S_OFFS] = 0.0
+        st[S_MODE] = 1.0
+    else:
+        t0 = max(base, p[P_OPMIN])
+        lin = feed_forward(t0, p) + bypass_gain(base, p) * (target - t0)
+        if st[S_MODE] > 0.5:
+            st[S_OFFS] = st[S_OUT] - lin
+        else:
+            st[S_OFFS] *= math.exp(-dt / p[P_XFADE])
+        u = _clip(lin + st[S_OFFS], omin, omax)
+        st[S_I] = 0.0
+        st[S_MODE] = 0.0
+    st[S_OUT] = u
+    return u

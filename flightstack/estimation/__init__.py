@@ -1,0 +1,1 @@
+"""State estimation: the position/velocity Kalman filter fusing motion capture and IMU."""

@@ -1,0 +1,99 @@
+"""Position/velocity Kalman filter fusing motion-capture position and IMU acceleration.
+
+Per NED axis, state (p, v); the IMU's specific force, rotated to NED by the IMU's Euler angles and
+with gravity added back, drives the prediction as a known input:
+    x <- F x + B a,   F = [[1, dt], [0, 1]],  B = [dt^2/2, dt],  Q = B B^T sigma_a^2
+(filterpy's Q_discrete_white_noise, piecewise white acceleration), and each mocap position updates
+    K = P H^T / (H P H^T + sigma_p^2),  H = [1, 0],   P <- (I - K H) P (I - K H)^T + K sigma_p^2 K^T
+(the Joseph form filterpy's KalmanFilter.update uses). This is filterpy's KalmanFilter math written
+out as compiled scalar code over preallocated arrays: filterpy's generic matrix version costs tens
+of microseconds per call from Python, too much for the 100 Hz per-frame budget, and the test suite
+checks this filter against filterpy sample by sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def predict(x, P, att, f_body, gravity, dt, acc_var):
+    """Propagate (x: 3x2, P: 3x2x2) by dt with the specific force f_body (FRD, m/s^2) at attitude
+    att = (roll, pitch, yaw) rad; gravity (m/s^2) added back along NED z."""
+    cr, sr = math.cos(att[0]), math.sin(att[0])
+    cp, sp = math.cos(att[1]), math.sin(att[1])
+    cy, sy = math.cos(att[2]), math.sin(att[2])
+    fx, fy, fz = f_body[0], f_body[1], f_body[2]
+    a0 = cy * cp * fx + (cy * sp * sr - sy * cr) * fy + (cy * sp * cr + sy * sr) * fz
+    a1 = sy * cp * fx + (sy * sp * sr + cy * cr) * fy + (sy * sp * cr - cy * sr) * fz
+    a2 = -sp * fx + cp * sr * fy + cp * cr * fz + gravity
+    b0 = 0.5 * dt * dt
+    for k in range(3):
+        a = a0 if k == 0 else (a1 if k == 1 else a2)
+        x[k, 0] += dt * x[k, 1] + b0 * a
+        x[k, 1] += dt * a
+        p00, p01, p10, p11 = P[k, 0, 0], P[k, 0, 1], P[k, 1, 0], P[k, 1, 1]
+        # F P F^T + Q
+        n00 = p00 + dt * (p10 + p01) + dt * dt * p11 + b0 * b0 * acc_var
+        n01 = p01 + dt * p11 + b0 * dt * acc_var
+        n10 = p10 + dt * p11 + b0 * dt * acc_var
+        n11 = p11 + dt * dt * acc_var
+        P[k, 0, 0], P[k, 0, 1], P[k, 1, 0], P[k, 1, 1] = n00, n01, n10, n11
+
+
+@njit(cache=True)
+def update(x, P, z, pos_var):
+    """Fuse one position measurement z (NED, m) with variance pos_var (m^2) per axis."""
+    for k in range(3):
+        p00, p01, p10, p11 = P[k, 0, 0], P[k, 0, 1], P[k, 1, 0], P[k, 1, 1]
+        s = p00 + pos_var
+        k0 = p00 / s
+        k1 = p10 / s
+        y = z[k] - x[k, 0]
+        x[k, 0] += k0 * y
+        x[k, 1] += k1 * y
+        # Joseph form with A = I - K H = [[1-k0, 0], [-k1, 1]]
+        a00 = 1.0 - k0
+        m00 = a00 * p00
+        m01 = a00 * p01
+        m10 = -k1 * p00 + p10
+        m11 = -k1 * p01 + p11
+        P[k, 0, 0] = m00 * a00 + k0 * k0 * pos_var
+        P[k, 0, 1] = -m00 * k1 + m01 + k0 * k1 * pos_var
+        P[k, 1, 0] = m10 * a00 + k1 * k0 * pos_var
+        P[k, 1, 1] = -m10 * k1 + m11 + k1 * k1 * pos_var
+
+
+class PosVelKalman:
+    """The filter's arrays and its clock (the time stamp its state refers to, us)."""
+
+    def __init__(self, pos_std: float, acc_std: float, init_pos_std: float = 1.0, init_vel_std: float = 1.0) -> None:
+        self.x = np.zeros((3, 2))
+        self.P = np.zeros((3, 2, 2))
+        self.P[:, 0, 0] = init_pos_std**2
+        self.P[:, 1, 1] = init_vel_std**2
+        self.t_us: int | None = None
+        self.set_noise(pos_std, acc_std)
+
+    def set_noise(self, pos_std: float, acc_std: float) -> None:
+        self.pos_var = pos_std * pos_std
+        self.acc_var = acc_std * acc_std
+
+    def reset(self, position: tuple[float, float, float], t_us: int) -> None:
+        """Start at a known position at rest (first mocap frame)."""
+        self.x[:, 0] = position
+        self.x[:, 1] = 0.0
+        self.t_us = t_us
+
+    def propagate(self, t_us: int, att, f_body, gravity: float) -> None:
+        """Predict forward to t_us (no-op for a time at or before the filter's clock)."""
+        if self.t_us is not None and t_us > self.t_us:
+            predict(self.x, self.P, att, f_body, gravity, (t_us - self.t_us) * 1e-6, self.acc_var)
+        if self.t_us is None or t_us > self.t_us:
+            self.t_us = t_us
+
+    def fuse(self, position) -> None:
+        update(self.x, self.P, position, self.pos_var)

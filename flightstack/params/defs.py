@@ -1,0 +1,86 @@
+"""The flight stack's parameter definitions (one table, grouped per loop) and per-vehicle defaults.
+
+Groups: TFB_ thrust loop and its bypass, MOT_ the flight stack's own identification of motor and
+rotor (for the static thrust map; never read from the simulated world's files), MIX_ mixer
+geometry and rotor limits, ATT_ attitude loop, POS_ position loop, EST_ estimator. The defaults here
+are generic; `defaults/<vehicle>.toml` holds each vehicle's values (plain NAME = value).
+"""
+
+from __future__ import annotations
+
+import math
+from importlib import resources
+
+from flightstack.params.table import ParamDef, ParamTable, ParamType
+
+F, I = ParamType.FLOAT, ParamType.INT
+VEHICLES = ("quad", "seesaw", "single-rotor")
+
+
+def _f(name: str, unit: str, lo: float, hi: float, default: float, text: str) -> ParamDef:
+    return ParamDef(name, F, unit, lo, hi, default, text)
+
+
+DEFS: tuple[ParamDef, ...] = (
+    # thrust loop (500 Hz, per rotor) and bypass
+    ParamDef("TFB_ENABLE", I, "", 0, 1, 1, "1: load-cell thrust feedback; 0: bypass (classic RPM controller)"),
+    _f("TFB_KP", "1/N", 0.0, 2.0, 0.0, "thrust loop proportional gain, throttle per N of thrust error"),
+    _f("TFB_KI", "1/(N s)", 0.0, 20.0, 0.5, "thrust loop integral gain"),
+    _f("TFB_KD", "s/N", 0.0, 0.5, 0.0, "thrust loop derivative gain, on the filtered measured thrust"),
+    _f("TFB_IMAX", "", 0.0, 1.0, 0.3, "thrust loop integrator limit, throttle"),
+    _f("TFB_OUT_MIN", "", 0.0, 1.0, 0.0, "thrust loop output lower limit, throttle"),
+    _f("TFB_OUT_MAX", "", 0.0, 1.0, 1.0, "thrust loop output upper limit, throttle"),
+    _f("TFB_FILT_HZ", "Hz", 0.1, 150.0, 2.0, "Butterworth cut-off on the 320 Hz load-cell thrust (paper: 2 Hz)"),
+    ParamDef("TFB_FILT_ORD", I, "", 1, 8, 2, "Butterworth filter order"),
+    _f("TFB_XFADE", "s", 0.01, 10.0, 0.5, "time constant over which a switch to bypass fades out the loop's correction"),
+    _f("TFB_OP_MIN", "N", 0.01, 10.0, 0.1, "lowest operating thrust at which the bypass gain is linearised"),
+    # identification of motor + rotor for the static thrust map
+    _f("MOT_KT", "N/(rad/s)^2", 1e-9, 1e-3, 1.5e-6, "rotor thrust coefficient kT"),
+    _f("MOT_KQ", "N m/(rad/s)^2", 1e-12, 1e-4, 2.0e-8, "rotor drag torque coefficient kQ"),
+    _f("MOT_LAMBDA", "V s/rad", 1e-4, 1.0, 4.0e-3, "motor flux linkage lambda (back-EMF constant)"),
+    _f("MOT_R", "ohm", 1e-3, 10.0, 0.1, "motor winding resistance R"),
+    _f("MOT_VBAT", "V", 1.0, 60.0, 7.4, "nominal bus voltage, used until the power monitor reports one"),
+    # mixer
+    _f("MIX_ARM", "m", 0.01, 2.0, 0.1, "rotor distance from the centre of mass (quad) or the pivot (rigs)"),
+    _f("MIX_YAW_K", "m", 1e-4, 1.0, 0.013, "yaw reaction torque per N of rotor thrust (kQ / kT)"),
+    _f("MIX_T_MIN", "N", 0.0, 50.0, 0.05, "lowest thrust target per rotor in flight"),
+    _f("MIX_T_MAX", "N", 0.1, 100.0, 4.0, "highest thrust target per rotor"),
+    # attitude loop (100 Hz)
+    _f("ATT_R_P", "N m/rad", 0.0, 10.0, 0.2, "roll angle proportional gain"),
+    _f("ATT_R_I", "N m/(rad s)", 0.0, 10.0, 0.05, "roll angle integral gain"),
+    _f("ATT_R_D", "N m s/rad", 0.0, 5.0, 0.03, "roll derivative gain (on the gyro rate)"),
+    _f("ATT_R_IMAX", "N m", 0.0, 10.0, 0.05, "roll integrator limit"),
+    _f("ATT_P_P", "N m/rad", 0.0, 10.0, 0.2, "pitch angle proportional gain"),
+    _f("ATT_P_I", "N m/(rad s)", 0.0, 10.0, 0.05, "pitch angle integral gain"),
+    _f("ATT_P_D", "N m s/rad", 0.0, 5.0, 0.03, "pitch derivative gain (on the gyro rate)"),
+    _f("ATT_P_IMAX", "N m", 0.0, 10.0, 0.05, "pitch integrator limit"),
+    _f("ATT_Y_P", "N m/rad", 0.0, 10.0, 0.05, "yaw angle proportional gain"),
+    _f("ATT_Y_I", "N m/(rad s)", 0.0, 10.0, 0.0, "yaw angle integral gain"),
+    _f("ATT_Y_D", "N m s/rad", 0.0, 5.0, 0.02, "yaw derivative gain (on the gyro rate)"),
+    _f("ATT_Y_IMAX", "N m", 0.0, 10.0, 0.02, "yaw integrator limit"),
+    _f("ATT_THR_DEF", "N", 0.0, 100.0, 0.0, "collective thrust of the attitude set-point until one is given"),
+    # position loop (100 Hz)
+    _f("POS_XY_P", "1/s^2", 0.0, 50.0, 4.0, "horizontal position proportional gain (m/s^2 per m)"),
+    _f("POS_XY_I", "1/s^3", 0.0, 50.0, 1.0, "horizontal position integral gain"),
+    _f("POS_XY_D", "1/s", 0.0, 20.0, 3.0, "horizontal velocity damping gain"),
+    _f("POS_Z_P", "1/s^2", 0.0, 50.0, 6.0, "vertical position proportional gain"),
+    _f("POS_Z_I", "1/s^3", 0.0, 50.0, 2.0, "vertical position integral gain"),
+    _f("POS_Z_D", "1/s", 0.0, 20.0, 4.0, "vertical velocity damping gain"),
+    _f("POS_IMAX", "m/s^2", 0.0, 10.0, 2.0, "position integrator limit (acceleration)"),
+    _f("POS_TILT_MAX", "rad", 0.01, 1.2, math.radians(25.0), "largest tilt the position loop asks for"),
+    _f("POS_MASS", "kg", 0.01, 50.0, 0.5, "vehicle mass for the hover feed-forward"),
+    # estimator
+    _f("EST_GRAVITY", "m/s^2", 9.7, 9.9, 9.80665, "gravity (standard gravity, ISO 80000-3)"),
+    _f("EST_MOC_STD", "m", 1e-5, 0.1, 5e-4, "mocap position noise, 1 sigma"),
+    _f("EST_ACC_STD", "m/s^2", 1e-3, 20.0, 0.5, "acceleration process noise, 1 sigma"),
+)
+
+
+def make_param_table(vehicle: str) -> ParamTable:
+    """A fresh table with every flight-stack parameter at this vehicle's defaults."""
+    if vehicle not in VEHICLES:
+        raise ValueError(f"vehicle {vehicle!r}: expected one of {', '.join(VEHICLES)}")
+    table = ParamTable(DEFS)
+    with resources.as_file(resources.files("flightstack.params").joinpath("defaults", f"{vehicle}.toml")) as path:
+        table.load(path)
+    return table
