@@ -57,9 +57,10 @@ def window_mask(tau: np.ndarray, window: tuple[float, float]) -> np.ndarray:
     return mask
 
 
-def normalize(ebar: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """ebar(t) / max over t and over every controller of ebar(t) (1.0 at the worst instant of the worst)."""
-    peak = max(float(np.max(e)) for e in ebar.values())
+def normalize(ebar: dict[str, np.ndarray], mask: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """ebar(t) / max over t and over every controller of ebar(t) (1.0 at the worst instant of the
+    worst); with `mask`, the maximum is taken over the masked instants only."""
+    peak = max(float(np.max(np.asarray(e)[mask] if mask is not None else e)) for e in ebar.values())
     if not peak > 0:
         raise ValueError("every run-average error is zero: nothing to normalise by")
     return {mode: np.asarray(e, dtype=float) / peak for mode, e in ebar.items()}

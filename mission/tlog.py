@@ -33,6 +33,7 @@ class Telemetry:
     local_position: Series | None  # LOCAL_POSITION_NED x, y, z (m, NED)
     mocap: Series | None  # ATT_POS_MOCAP x, y, z (m, NED)
     attitude: Series | None  # ATTITUDE roll, pitch, yaw (rad)
+    target: Series | None  # POSITION_TARGET_LOCAL_NED x, y, z (m, NED): the set-point, where sent
     named: dict[str, Series] = field(default_factory=dict)  # NAMED_VALUE_FLOAT by name
     texts: tuple[tuple[int, str], ...] = ()  # STATUSTEXT, stamped with the latest vehicle time seen before it
 
@@ -63,7 +64,7 @@ class _Stream:
         return Series(np.asarray(self.t, dtype=np.int64), v[:, 0] if v.shape[1] == 1 else v)
 
 
-TYPES = ["LOCAL_POSITION_NED", "ATT_POS_MOCAP", "ATTITUDE", "NAMED_VALUE_FLOAT", "STATUSTEXT"]
+TYPES = ["LOCAL_POSITION_NED", "ATT_POS_MOCAP", "ATTITUDE", "POSITION_TARGET_LOCAL_NED", "NAMED_VALUE_FLOAT", "STATUSTEXT"]
 
 
 class Collector:
@@ -71,7 +72,7 @@ class Collector:
 
     def __init__(self, system: int) -> None:
         self.system = system
-        self._lpos, self._mocap, self._att = _Stream(), _Stream(), _Stream()
+        self._lpos, self._mocap, self._att, self._target = _Stream(), _Stream(), _Stream(), _Stream()
         self._named: dict[str, _Stream] = {}
         self._texts: list[tuple[int, str]] = []
         self.last_t_us = 0  # the latest vehicle time seen
@@ -91,6 +92,9 @@ class Collector:
             self._mocap.add(t, (m.x, m.y, m.z))
         elif kind == "ATTITUDE":
             self._att.add(t, (m.roll, m.pitch, m.yaw))
+        elif kind == "POSITION_TARGET_LOCAL_NED":
+            if not m.type_mask & 0b111:  # a velocity- or acceleration-only target holds no position
+                self._target.add(t, (m.x, m.y, m.z))
         else:
             self._named.setdefault(m.name, _Stream()).add(t, (m.value,))
 
@@ -101,6 +105,7 @@ class Collector:
             local_position=self._lpos.series(),
             mocap=self._mocap.series(),
             attitude=self._att.series(),
+            target=self._target.series(),
             named={k: s for k, st in self._named.items() if (s := st.series()) is not None},
             texts=tuple(self._texts),
         )

@@ -1,0 +1,187 @@
+"""A small pymavlink ground station for any ArduPilot-identified copter (this SITL, ArduPilot SITL).
+
+Every wait goes through one receive loop (`wait`), so no message is lost while the station waits
+for another: each one is written to the tlog (when recording), fed to the telemetry collector, and
+passed to the registered hooks. Timeouts are wall-clock guards only; what is measured comes from
+the vehicle's own time stamps.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable
+
+from pymavlink import mavutil
+
+from mission.tlog import Collector
+from mission.wpl import MissionItem
+
+MAV = mavutil.mavlink
+MODES = {name: number for number, name in mavutil.mode_mapping_acm.items()}  # ArduCopter custom modes
+_LOCAL_FRAMES = {MAV.MAV_FRAME_LOCAL_NED, MAV.MAV_FRAME_LOCAL_ENU, MAV.MAV_FRAME_LOCAL_OFFSET_NED, MAV.MAV_FRAME_BODY_OFFSET_NED}
+
+
+class GcsError(RuntimeError):
+    """The vehicle refused, or did not answer in time; the message says what was asked."""
+
+
+def mission_item_int(item: MissionItem, target_system: int, target_component: int):
+    """MISSION_ITEM_INT for an item: degrees * 1e7 in global frames, metres * 1e4 in local ones."""
+    scale = 1e4 if item.frame in _LOCAL_FRAMES else 1e7
+    return MAV.MAVLink_mission_item_int_message(
+        target_system, target_component, item.seq, item.frame, item.command, int(item.current),
+        int(item.autocontinue), *item.params, int(round(item.x * scale)), int(round(item.y * scale)),
+        float(item.z), MAV.MAV_MISSION_TYPE_MISSION,
+    )
+
+
+class GroundStation:
+    def __init__(self, url: str, tlog_path: str | None = None) -> None:
+        self.conn = mavutil.mavlink_connection(url, source_system=255, source_component=MAV.MAV_COMP_ID_MISSIONPLANNER)
+        if tlog_path is not None:
+            self.conn.setup_logfile(tlog_path)
+        self.hooks: list[Callable] = []
+        self.collector: Collector | None = None
+        self.system = 0
+        self.component = 0
+        self.custom_mode = -1
+        self.armed = False
+        self._last_beat = 0.0
+
+    def close(self) -> None:
+        self.conn.close()
+        if self.conn.logfile is not None:
+            self.conn.logfile.close()
+
+    def __enter__(self) -> "GroundStation":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- the one receive loop ------------------------------------------------------------------
+    def _handle(self, m) -> None:
+        if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == self.system and m.get_srcComponent() == self.component:
+            self.custom_mode = m.custom_mode
+            self.armed = bool(m.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
+        if self.collector is not None:
+            self.collector.feed(m)
+        for hook in self.hooks:
+            hook(m)
+
+    def _beat(self) -> None:
+        # a GCS heartbeat at 1 Hz keeps the vehicle's GCS-loss failsafe quiet
+        now = time.monotonic()
+        if now - self._last_beat >= 1.0:
+            self._last_beat = now
+            self.conn.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+
+    def wait(self, predicate: Callable, timeout: float, what: str):
+        """The first received message for which predicate(msg) is true, or GcsError after `timeout` s."""
+        deadline = time.monotonic() + timeout
+        while True:
+            self._beat()
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise GcsError(f"no answer within {timeout:g} s while waiting for {what}")
+            m = self.conn.recv_match(blocking=True, timeout=min(left, 0.2))
+            if m is None or m.get_type() == "BAD_DATA":
+                continue
+            self._handle(m)
+            if predicate(m):
+                return m
+
+    def pump(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
+        """Receive until the station's own state satisfies predicate()."""
+        if predicate():
+            return
+        self.wait(lambda m: predicate(), timeout, what)
+
+    def _from_vehicle(self, m, kind: str) -> bool:
+        return m.get_type() == kind and m.get_srcSystem() == self.system
+
+    # -- connection ----------------------------------------------------------------------------
+    def connect(self, timeout: float = 30.0) -> None:
+        """Wait for an autopilot heartbeat and lock onto that system; ask for telemetry streams."""
+        hb = self.wait(
+            lambda m: m.get_type() == "HEARTBEAT" and m.autopilot != MAV.MAV_AUTOPILOT_INVALID and m.type != MAV.MAV_TYPE_GCS,
+            timeout, "a vehicle heartbeat",
+        )
+        self.system, self.component = hb.get_srcSystem(), hb.get_srcComponent()
+        self.conn.target_system, self.conn.target_component = self.system, self.component
+        self.collector = Collector(self.system)
+        self._handle(hb)
+        # ArduPilot streams only on request; a vehicle that streams anyway ignores it
+        self.conn.mav.request_data_stream_send(self.system, self.component, MAV.MAV_DATA_STREAM_ALL, 10, 1)
+
+    # -- parameters and commands ---------------------------------------------------------------
+    def set_param(self, name: str, value: float, timeout: float = 5.0) -> float:
+        """Set and wait for the echo; GcsError if the vehicle refuses or does not know the name."""
+        pid = name.encode()
+        for _ in range(3):
+            self.conn.mav.param_set_send(self.system, self.component, pid, float(value), MAV.MAV_PARAM_TYPE_REAL32)
+            try:
+                m = self.wait(
+                    lambda m: (self._from_vehicle(m, "PARAM_VALUE") and m.param_id == name)
+                    or (self._from_vehicle(m, "PARAM_ERROR") and m.param_id == name),
+                    timeout / 3, f"PARAM_VALUE {name}",
+                )
+            except GcsError:
+                continue
+            if m.get_type() == "PARAM_ERROR":
+                raise GcsError(f"{name}: the vehicle has no such parameter (PARAM_ERROR {m.error})")
+            if not math.isclose(m.param_value, float(value), rel_tol=1e-6, abs_tol=1e-6):
+                raise GcsError(f"{name}: the vehicle refused {value} and kept {m.param_value}")
+            return m.param_value
+        raise GcsError(f"{name}: no PARAM_VALUE echo within {timeout:g} s")
+
+    def command(self, cmd: int, *params: float, timeout: float = 5.0) -> None:
+        """COMMAND_LONG, resent until acknowledged; GcsError unless ACCEPTED."""
+        p = (list(params) + [0.0] * 7)[:7]
+        for attempt in range(3):
+            self.conn.mav.command_long_send(self.system, self.component, cmd, attempt, *p)
+            try:
+                ack = self.wait(lambda m: self._from_vehicle(m, "COMMAND_ACK") and m.command == cmd, timeout / 3, f"COMMAND_ACK {cmd}")
+            except GcsError:
+                continue
+            if ack.result == MAV.MAV_RESULT_IN_PROGRESS:
+                ack = self.wait(lambda m: self._from_vehicle(m, "COMMAND_ACK") and m.command == cmd and m.result != MAV.MAV_RESULT_IN_PROGRESS, timeout, f"COMMAND_ACK {cmd}")
+            if ack.result != MAV.MAV_RESULT_ACCEPTED:
+                name = MAV.enums["MAV_CMD"][cmd].name
+                result = MAV.enums["MAV_RESULT"][ack.result].name if ack.result in MAV.enums["MAV_RESULT"] else ack.result
+                raise GcsError(f"{name} refused: {result}{self._last_text()}")
+            return
+        raise GcsError(f"command {cmd}: no COMMAND_ACK within {timeout:g} s")
+
+    def _last_text(self) -> str:
+        texts = self.collector.telemetry().texts if self.collector is not None else ()
+        return f" ({texts[-1][1]})" if texts else ""
+
+    def set_mode(self, name: str, timeout: float = 5.0) -> None:
+        if name not in MODES:
+            raise GcsError(f"{name}: not an ArduCopter mode ({', '.join(sorted(MODES))})")
+        mode = MODES[name]
+        self.command(MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, timeout=timeout)
+        self.pump(lambda: self.custom_mode == mode, timeout, f"mode {name} in the heartbeat")
+
+    def arm(self, timeout: float = 10.0) -> None:
+        self.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout=timeout)
+        self.pump(lambda: self.armed, timeout, "the armed flag in the heartbeat")
+
+    # -- missions ------------------------------------------------------------------------------
+    def upload(self, items: list[MissionItem], timeout: float = 10.0) -> None:
+        """MISSION_COUNT, then one MISSION_ITEM_INT per MISSION_REQUEST_INT (or MISSION_REQUEST)."""
+        self.conn.mav.mission_count_send(self.system, self.component, len(items), MAV.MAV_MISSION_TYPE_MISSION)
+        while True:
+            m = self.wait(
+                lambda m: self._from_vehicle(m, "MISSION_REQUEST_INT") or self._from_vehicle(m, "MISSION_REQUEST") or self._from_vehicle(m, "MISSION_ACK"),
+                timeout, "a MISSION_REQUEST_INT or MISSION_ACK",
+            )
+            if m.get_type() == "MISSION_ACK":
+                if m.type != MAV.MAV_MISSION_ACCEPTED:
+                    raise GcsError(f"mission refused: {MAV.enums['MAV_MISSION_RESULT'][m.type].name}{self._last_text()}")
+                return
+            if not 0 <= m.seq < len(items):
+                raise GcsError(f"the vehicle asked for item {m.seq} of a {len(items)}-item mission")
+            self.conn.mav.send(mission_item_int(items[m.seq], self.system, self.component))

@@ -1,0 +1,99 @@
+"""The paper's figures as PNG files (matplotlib, Agg: no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
+
+from mission import metrics  # noqa: E402
+from mission.analysis import Analysis  # noqa: E402
+from mission.protocols import Protocol  # noqa: E402
+
+COLOURS = {"thrust": "tab:blue", "classic": "tab:red"}
+
+
+def _overlay(ax, protocol: Protocol, tau: np.ndarray) -> None:
+    """The disturbance input (not to scale, as in the paper's figures) on a right-hand axis."""
+    twin = ax.twinx()
+    twin.fill_between(tau, protocol.disturbance_level(tau), step="post", color="tab:green", alpha=0.15)
+    twin.set_ylim(0, 1.05)
+    twin.set_ylabel("fan throttle" if protocol.disturbance == "fan" else "plate in", color="tab:green")
+
+
+def _save(fig, out: Path, name: str) -> Path:
+    path = out / name
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def pitch(protocol: Protocol, a: Analysis, out: Path) -> Path:
+    modes = list(a.aligned)
+    fig, axes = plt.subplots(len(modes), 1, figsize=(8, 2.8 * len(modes)), sharex=True, squeeze=False)
+    for ax, mode in zip(axes[:, 0], modes):
+        p = a.aligned[mode].pitch_deg
+        m, s = p.mean(axis=0), p.std(axis=0)
+        ax.plot(a.tau, m, color=COLOURS.get(mode), label=f"{mode}: mean of {p.shape[0]} runs")
+        ax.fill_between(a.tau, m - s, m + s, color=COLOURS.get(mode), alpha=0.3, label="+/- 1 std")
+        ax.set_ylabel("pitch (deg)")
+        ax.legend(loc="upper left", fontsize=8)
+        _overlay(ax, protocol, a.tau)
+    axes[-1, 0].set_xlabel("time from disturbance start (s)")
+    fig.suptitle(f"{protocol.name}: pitch")
+    return _save(fig, out, "pitch.png")
+
+
+def thrust(protocol: Protocol, a: Analysis, out: Path) -> Path:
+    modes = list(a.aligned)
+    fig, axes = plt.subplots(len(modes), 1, figsize=(8, 2.8 * len(modes)), sharex=True, squeeze=False)
+    for ax, mode in zip(axes[:, 0], modes):
+        t = a.aligned[mode].thrust
+        for k in range(t.shape[2]):
+            ax.plot(a.tau, t[:, :, k].mean(axis=0), label=f"rotor {k}")
+        ax.set_ylabel(f"{mode}: thrust (N)")
+        ax.legend(loc="upper left", fontsize=8)
+        _overlay(ax, protocol, a.tau)
+    axes[-1, 0].set_xlabel("time from disturbance start (s)")
+    fig.suptitle(f"{protocol.name}: measured rotor thrust, mean over runs")
+    return _save(fig, out, "thrust.png")
+
+
+def net_thrust(protocol: Protocol, a: Analysis, out: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(8, 3))
+    for mode, al in a.aligned.items():
+        ax.plot(a.tau, al.thrust.sum(axis=2).mean(axis=0), color=COLOURS.get(mode), label=mode)
+    ax.set_ylabel("net thrust (N)")
+    ax.set_xlabel("time from disturbance start (s)")
+    ax.legend(loc="upper left", fontsize=8)
+    _overlay(ax, protocol, a.tau)
+    fig.suptitle(f"{protocol.name}: net thrust, mean over runs")
+    return _save(fig, out, "net_thrust.png")
+
+
+def norm_error(protocol: Protocol, a: Analysis, out: Path) -> Path:
+    ebar = {m: al.error.mean(axis=0) for m, al in a.aligned.items() if al.error is not None}
+    norm = metrics.normalize(ebar, metrics.window_mask(a.tau, protocol.window))
+    fig, ax = plt.subplots(figsize=(8, 3))
+    for mode, e in norm.items():
+        ax.plot(a.tau, e, color=COLOURS.get(mode), label=mode)
+    ax.set_ylabel("normalised 3D position error")
+    ax.set_xlabel("time from disturbance start (s)")
+    ax.legend(loc="upper left", fontsize=8)
+    _overlay(ax, protocol, a.tau)
+    fig.suptitle(f"{protocol.name}: run-averaged position error / its maximum over both controllers")
+    return _save(fig, out, "norm_error.png")
+
+
+def all_figures(protocol: Protocol, a: Analysis, out: Path) -> list[Path]:
+    paths = [pitch(protocol, a, out), thrust(protocol, a, out)]
+    if protocol.net_thrust:
+        paths.append(net_thrust(protocol, a, out))
+    if any(al.error is not None for al in a.aligned.values()):
+        paths.append(norm_error(protocol, a, out))
+    return paths

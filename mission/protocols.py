@@ -1,0 +1,82 @@
+"""The paper's five experiments as trial protocols (DESIGN.md "Experiments"; paper Secs. IV-VI).
+
+One row per trial: the vehicle flown, where the disturbance sits, what drives it, how the runs are
+sequenced and what is measured. Durations are not restated here: they come from the world's own
+fan and plate parameter files (sitl/config/fan.toml, plate.toml), so the metric windows always
+match the disturbance the world actually runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from sitl.environment import fan, plate
+
+SETTLE_S = 3.0  # paper: 3 s of settled air between the end of one disturbance and the next
+LEAD_IN_S = 8.0  # chosen: time to level the rig / take off and settle before run 1 (> SETTLE_S)
+HOVER_ALT_M = 1.0  # chosen: the paper gives no hover height over the fan; 1 m keeps the quad in the jet
+LIMIT_TOLERANCE_DEG = 0.5  # chosen: "reached the stop" = within 0.5 deg of the deflection limit
+
+
+@dataclass(frozen=True)
+class Protocol:
+    name: str
+    vehicle: str  # `flightstack sitl --vehicle` / World vehicle
+    disturbance: str  # "fan" (step schedule, SIM_FAN_SEQ) or "plate" (in/out cycles, SIM_PLATE_SEQ)
+    fan_placement: str | None  # World.set_fan_placement name, for fan trials
+    flight: bool  # True: take off and hold position (quad); False: level the rig in STABILIZE
+    net_thrust: bool  # report the rise of total thrust (the dual rig's second rotor compensates)
+    runs: int = 10  # paper: 10 runs per controller
+
+    @cached_property
+    def _params(self) -> np.ndarray:
+        return fan.load_fan_params() if self.disturbance == "fan" else plate.load_plate_params()
+
+    @property
+    def run_s(self) -> float:
+        """One run, start to start: the fan schedule with its trailing settled air, or one plate cycle."""
+        if self.disturbance == "fan":
+            return int(fan.fan_schedule_duration_us(self._params)) * 1e-6
+        return int(plate.plate_cycle_duration_us(self._params)) * 1e-6
+
+    @property
+    def before(self) -> tuple[float, float]:
+        """Window before each disturbance (the reference for the net-thrust rise), s from its start."""
+        return (-SETTLE_S, 0.0)
+
+    @property
+    def window(self) -> tuple[float, float]:
+        """The metric window: the whole run including its settling tail, where withdrawal overshoots show."""
+        return (0.0, self.run_s)
+
+    def disturbance_level(self, tau: np.ndarray) -> np.ndarray:
+        """The disturbance against time after its start, 0..1 (fan throttle, or plate coverage of the
+        rotor: 0 with the plate out, 1 fully in), for the figures' overlay."""
+        us = np.round(np.asarray(tau) * 1e6).astype(np.int64)
+        if self.disturbance == "fan":
+            return np.array([fan.fan_schedule_throttle(self._params, u) for u in us])
+        p = self._params
+        lead = np.array([plate.plate_lead_offset(p, u) for u in us])
+        return (lead - p[plate.P_S0]) / (p[plate.P_S1] - p[plate.P_S0])
+
+
+PROTOCOLS: dict[str, Protocol] = {
+    p.name: p
+    for p in (
+        Protocol("single-rotor-inflow", "single-rotor", "fan", "below-rotor0", flight=False, net_thrust=False),
+        Protocol("seesaw-inflow", "seesaw", "fan", "below-rotor0", flight=False, net_thrust=True),
+        Protocol("seesaw-crosswind", "seesaw", "fan", "crosswind-rotor0", flight=False, net_thrust=True),
+        Protocol("seesaw-ground-effect", "seesaw", "plate", None, flight=False, net_thrust=True),
+        Protocol("hover-over-fan", "quad", "fan", "below-quad", flight=True, net_thrust=False),
+    )
+}
+
+
+def get(name: str) -> Protocol:
+    try:
+        return PROTOCOLS[name]
+    except KeyError:
+        raise ValueError(f"{name!r}: no such trial ({', '.join(PROTOCOLS)}, all)") from None

@@ -1,0 +1,78 @@
+"""Trial analysis on synthetic records with known answers; the summary schema of issue 5."""
+
+import json
+
+import numpy as np
+import pytest
+
+from mission import analysis, plots, protocols, report
+from mission.record import Record, Series
+
+MODE_KEYS = {
+    "runs", "max_abs_pitch_deg", "mean_abs_pitch_deg", "runs_hit_limit", "net_thrust_rise_pct",
+    "mean_norm_error", "peak_norm_error", "rms_error_m", "max_error_m",
+}
+
+
+def synthetic(protocol, mode, runs, pitch_amp_deg, extra_thrust, offset_m):
+    """Runs back to back, 100 Hz telemetry: during each disturbance window pitch is a sine of the
+    given amplitude, rotor 1 adds `extra_thrust` N while the fan blows, and the quad sits `offset_m` north of its set-point."""
+    lead_us, run_us = 5_000_000, int(protocol.run_s * 1e6)
+    t = np.arange(0, lead_us + runs * run_us + 1_000_000, 10_000, dtype=np.int64)
+    starts = tuple(lead_us + r * run_us for r in range(runs))
+    since = (t - lead_us) % run_us
+    inside = (t >= lead_us) & (t < lead_us + runs * run_us)
+    pitch = np.where(inside, np.radians(pitch_amp_deg) * np.sin(2 * np.pi * since / run_us), 0.0)
+    # as the fan's schedule does, the disturbance leaves the last 3 s of each run settled
+    blowing = inside & (since < run_us - 3_000_000)
+    thrust = np.column_stack([np.full(t.size, 0.6), 0.6 + np.where(blowing, extra_thrust, 0.0)])
+    pos = np.column_stack([np.where(inside, offset_m, 0.0), np.zeros(t.size), np.full(t.size, -1.0)])
+    if not protocol.flight:
+        return Record(mode, Series(t, pitch), Series(t, thrust), None, None, starts)
+    return Record(mode, Series(t, pitch), Series(t, thrust), Series(t, pos), (0.0, 0.0, -1.0), starts)
+
+
+def test_rig_summary_numbers_and_schema(tmp_path):
+    p = protocols.get("seesaw-inflow")
+    recs = {
+        "thrust": synthetic(p, "thrust", 2, 5.0, 0.0, 0.0),
+        "classic": synthetic(p, "classic", 2, 30.0, 0.12, 0.0),
+    }
+    a = analysis.analyse(p, recs, seed=3, limit_deg=30.0)
+    s = a.summary
+    assert s["trial"] == "seesaw-inflow" and s["seed"] == 3 and s["fraction_thrust_below_classic"] is None
+    assert set(s["modes"]) == {"thrust", "classic"}
+    for m in s["modes"].values():
+        assert MODE_KEYS <= set(m)
+        assert m["mean_norm_error"] is None and m["rms_error_m"] is None  # no free flight
+    c, t = s["modes"]["classic"], s["modes"]["thrust"]
+    assert c["runs"] == 2
+    assert c["max_abs_pitch_deg"] == pytest.approx(30.0, abs=0.01)
+    assert c["mean_abs_pitch_deg"] == pytest.approx(30.0 * 2 / np.pi, rel=1e-3)  # mean |sin| = 2/pi
+    assert c["runs_hit_limit"] == 2 and t["runs_hit_limit"] == 0
+    # 1.2 N -> 1.32 N for 30 s of the 33 s window
+    assert c["net_thrust_rise_pct"] == pytest.approx(10.0 * 30 / 33, rel=1e-3)
+    assert t["net_thrust_rise_pct"] == pytest.approx(0.0)
+    report.write_summary(a, tmp_path)
+    assert json.loads((tmp_path / "summary.json").read_text()) == s
+    csv = report.write_timeseries(p, a, tmp_path).read_text().splitlines()
+    assert csv[0].split(",")[:3] == ["tau_s", "disturbance", "thrust_pitch_mean_deg"]
+    assert len(csv) == 1 + a.tau.size
+    names = [f.name for f in plots.all_figures(p, a, tmp_path)]
+    assert names == ["pitch.png", "thrust.png", "net_thrust.png"]
+    assert all((tmp_path / n).stat().st_size > 10_000 for n in names)
+    assert "runs_hit_limit" in report.table(s)
+
+
+def test_flight_summary_errors():
+    p = protocols.get("hover-over-fan")
+    recs = {
+        "thrust": synthetic(p, "thrust", 3, 2.0, 0.0, 0.05),
+        "classic": synthetic(p, "classic", 3, 2.0, 0.0, 0.20),
+    }
+    s = analysis.analyse(p, recs, seed=1, limit_deg=None).summary
+    t, c = s["modes"]["thrust"], s["modes"]["classic"]
+    assert t["runs_hit_limit"] is None and t["net_thrust_rise_pct"] is None
+    assert c["peak_norm_error"] == pytest.approx(1.0) and t["peak_norm_error"] == pytest.approx(0.25)
+    assert t["rms_error_m"] == pytest.approx(0.05) and c["max_error_m"] == pytest.approx(0.20)
+    assert s["fraction_thrust_below_classic"] == pytest.approx(1.0)
