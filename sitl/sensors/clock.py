@@ -15,8 +15,24 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from sitl.environment.noise import NoiseBlock
+
 STAMP = 0  # ring columns common to every sensor
 VISIBLE = 1
+
+# state header common to every sensor: noise cursor (see sitl.environment.noise), index of the
+# next sample, rows written to the ring
+H_CURSOR, H_K, H_COUNT = 0, 1, 2
+N_HEADER = 3
+
+MAX_RATE_HZ = 1000.0  # one sample per 1 ms base tick at most
+
+
+def check_rate(name: str, rate_hz: float) -> float:
+    """A sample rate must be a whole number of hertz (exact clocks) no faster than the base tick."""
+    if rate_hz != round(rate_hz) or not 1.0 <= rate_hz <= MAX_RATE_HZ:
+        raise ValueError(f"{name}: rate {rate_hz!r} Hz must be a whole number in 1..{MAX_RATE_HZ:g}")
+    return rate_hz
 
 
 @njit(cache=True)
@@ -66,3 +82,31 @@ class Delivery:
             rows.append(row.copy())
             self.read += 1
         return rows
+
+
+class SampledSensor:
+    """What every sensor's Python side holds: state, parameters, a noise block and a delivery ring.
+
+    The World hands `state`, `params`, `noise.noise` and `ring` to the sensor's compiled sample
+    function, calls `refill()` at least every `capacity_ticks` base ticks and polls in between.
+    """
+
+    def __init__(self, params, state, rng, rate_hz, latency_s, noise_cols, ring_cols, block_ticks):
+        self.params = params
+        self.state = state
+        per_block = int(np.ceil(block_ticks * rate_hz / 1000.0)) + 1
+        self.noise = NoiseBlock(rng, per_block, noise_cols)
+        pending = int(np.ceil(latency_s * rate_hz)) + 1  # samples written but not yet visible
+        self.ring = np.zeros((per_block + pending, ring_cols))
+        self.delivery = Delivery(self.ring, state, H_COUNT)
+        self.block_ticks = block_ticks
+
+    @property
+    def capacity_ticks(self) -> int:
+        return self.block_ticks
+
+    def refill(self) -> None:
+        self.noise.refill(self.state)
+
+    def poll_rows(self, now_us: int) -> list[np.ndarray]:
+        return self.delivery.poll(now_us)

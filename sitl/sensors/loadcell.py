@@ -1,0 +1,214 @@
+"""Load cells under each motor, read by NAU7802 24-bit ADCs at 320 Hz (one ADC per cell).
+
+Per base tick (`loadcell_update`, per rotor) the analog side advances: the force on the cell is the
+rotor thrust minus the inertial force of the moving mass above it, F = T - m f_axial (f_axial: the
+specific force along the rotor axis, +g at rest, so at rest the cell reads -m g until tared),
+through the cell's optional first-order analog filter; the rotor phase integrates the rotor speed.
+
+At each conversion (`loadcell_convert`, 320 Hz exact clock) every cell reads
+    v = (1 + gain error) clip(F_filtered + vibration, +/-rating) + offset + drift + noise,
+with the vibration evaluated at the conversion instant: the imbalance force U w^2 sin(phase) times
+the cell's axial coupling, plus a two-per-revolution blade-pass ripple, both through the analog
+filter's gain and phase at their frequencies (a 1 kHz tick cannot carry them, so the filter's
+steady-state response is applied analytically). Sampled at 320 Hz they alias, as on the rig. The
+drift is a random walk; the offset and gain error are drawn per cell at construction. v is
+quantised to the ADC's 24-bit code over +/-VREF/(2 gain) (NAU7802 datasheet) and clipped to its
+code range; the tared reading is code * LSB - tare. A reading that hit the rating or the code
+limits is flagged unhealthy. No conversion latency is modelled (the ESP32 reads each result at
+data-ready, well inside one 3.1 ms conversion).
+
+Tare: `LoadCells.start_tare(n)` averages the next n untared readings per cell into the tare.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from flightstack.types import LoadCellSample
+from sitl.config import Spec, load_config
+from sitl.sensors.clock import H_COUNT, H_K, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
+from sitl.environment.noise import take_row
+
+MAX_ROTORS = 4
+
+CELL_SCHEMA = {
+    "cell.rating": Spec("N", positive=True),
+    "cell.sensitivity": Spec("mV/V", positive=True),
+    "cell.noise": Spec("N", min=0.0),
+    "cell.zero_offset_std": Spec("N", min=0.0),
+    "cell.drift": Spec("N/s^0.5", min=0.0),
+    "cell.gain_error_std": Spec("", min=0.0, max=0.5),
+    "cell.filter_time_constant": Spec("s", min=0.0, max=1.0),
+    "vibration.imbalance": Spec("kg m", min=0.0),
+    "vibration.axial_coupling": Spec("", min=0.0, max=1.0),
+    "vibration.blade_pass": Spec("", min=0.0, max=1.0),
+}
+ADC_SCHEMA = {
+    "adc.rate": Spec("Hz", positive=True),
+    "adc.bits": Spec("", min=8.0, max=32.0),
+    "adc.pga_gain": Spec("", positive=True, max=128.0),
+    "adc.reference": Spec("V", positive=True),
+    "adc.noise": Spec("V", min=0.0),
+}
+
+# parameters
+P_RATE, P_RATING, P_LSB, P_CODE_MAX, P_NOISE, P_DRIFT, P_IMB, P_COUPLING, P_BLADE, P_TAU = range(10)
+P_OFFSET_STD, P_GAIN_STD = 10, 11
+N_PARAMS = 12
+
+# state: sensor header, tare bookkeeping, then one block per rotor
+S_N, S_TARE_LEFT, S_TARE_TOTAL, S_LAST_T = N_HEADER, N_HEADER + 1, N_HEADER + 2, N_HEADER + 3
+S_ROTORS = N_HEADER + 4
+R_FORCE, R_PHASE, R_OMEGA, R_THRUST, R_DRIFT, R_OFFSET, R_GAIN, R_MASS, R_TARE, R_TARE_ACC, R_SAT, R_READ = range(12)
+NR = 12
+N_STATE = S_ROTORS + NR * MAX_ROTORS
+
+# ring row: stamp, visible, thrust (MAX_ROTORS), healthy (MAX_ROTORS, 1.0 / 0.0)
+RING_THRUST = 2
+RING_HEALTHY = RING_THRUST + MAX_ROTORS
+RING_COLS = RING_HEALTHY + MAX_ROTORS
+NOISE_COLS = 2 * MAX_ROTORS  # white noise and drift increment per cell
+
+
+def load_loadcell_params(cell: str = "loadcell_column", adc: str = "nau7802") -> np.ndarray:
+    """Parameter array (indices P_*) for a cell type ("loadcell_beam" | "loadcell_column") on the ADC."""
+    c = load_config(cell, CELL_SCHEMA)
+    a = load_config(adc, ADC_SCHEMA)
+    p = np.zeros(N_PARAMS)
+    p[P_RATE] = check_rate(adc, a["adc.rate"])
+    p[P_RATING] = c["cell.rating"]
+    volts_per_newton = c["cell.sensitivity"] * 1e-3 * a["adc.reference"] / c["cell.rating"]
+    full_scale = a["adc.reference"] / a["adc.pga_gain"]  # differential span, -VREF/2G .. +VREF/2G
+    p[P_LSB] = full_scale / 2.0 ** a["adc.bits"] / volts_per_newton
+    p[P_CODE_MAX] = 2.0 ** (a["adc.bits"] - 1)
+    p[P_NOISE] = math.hypot(c["cell.noise"], a["adc.noise"] / volts_per_newton)
+    p[P_DRIFT] = c["cell.drift"] / math.sqrt(p[P_RATE])  # per conversion
+    p[P_IMB], p[P_COUPLING], p[P_BLADE] = c["vibration.imbalance"], c["vibration.axial_coupling"], c["vibration.blade_pass"]
+    p[P_TAU] = c["cell.filter_time_constant"]
+    p[P_OFFSET_STD], p[P_GAIN_STD] = c["cell.zero_offset_std"], c["cell.gain_error_std"]
+    return p
+
+
+@njit(cache=True)
+def loadcell_update(state, params, rotor, thrust, f_axial, omega, dt):
+    """Advance cell `rotor`'s analog side over one tick of `dt` s (in place).
+
+    thrust   N, rotor thrust along its axis, positive up
+    f_axial  m/s^2, specific force of the motor mount along the rotor axis (+g at rest upright)
+    omega    rad/s, rotor speed (>= 0)
+    """
+    i = S_ROTORS + NR * rotor
+    force = thrust - state[i + R_MASS] * f_axial
+    tau = params[P_TAU]
+    if tau > 0.0:
+        state[i + R_FORCE] += (1.0 - math.exp(-dt / tau)) * (force - state[i + R_FORCE])
+    else:
+        state[i + R_FORCE] = force
+    state[i + R_PHASE] = (state[i + R_PHASE] + omega * dt) % (2.0 * math.pi)
+    state[i + R_OMEGA] = omega
+    state[i + R_THRUST] = thrust
+
+
+@njit(cache=True)
+def _through_filter(tau, w, amplitude, angle):
+    """Steady response of the first-order analog stage to amplitude * sin(angle) at `w` rad/s."""
+    wt = w * tau
+    return amplitude / math.sqrt(1.0 + wt * wt) * math.sin(angle - math.atan(wt))
+
+
+@njit(cache=True)
+def loadcell_convert(state, params, noise, ring, t_us, out):
+    """If a conversion is due at `t_us`, read every cell into `out` (N, tared) and the ring; True then.
+
+    Consumes one noise row per conversion. `out` needs state[S_N] elements.
+    """
+    stamp = due_stamp(state, H_K, params[P_RATE], t_us)
+    if stamp < 0:
+        return False
+    row = take_row(state, noise)
+    r = ring_row(state, H_COUNT, ring)
+    ring[r, 0] = stamp
+    ring[r, 1] = stamp
+    n = int(state[S_N])
+    rating, lsb, code_max, tau = params[P_RATING], params[P_LSB], params[P_CODE_MAX], params[P_TAU]
+    taring = state[S_TARE_LEFT] > 0.0
+    for k in range(n):
+        i = S_ROTORS + NR * k
+        w, phase = state[i + R_OMEGA], state[i + R_PHASE]
+        vib = _through_filter(tau, w, params[P_IMB] * params[P_COUPLING] * w * w, phase)
+        vib += _through_filter(tau, 2.0 * w, params[P_BLADE] * state[i + R_THRUST], 2.0 * phase)
+        f = state[i + R_FORCE] + vib
+        sat = abs(f) >= rating
+        f = min(max(f, -rating), rating)
+        state[i + R_DRIFT] += params[P_DRIFT] * noise[row, 2 * k + 1]
+        v = state[i + R_GAIN] * f + state[i + R_OFFSET] + state[i + R_DRIFT] + params[P_NOISE] * noise[row, 2 * k]
+        code = math.floor(v / lsb + 0.5)
+        if code >= code_max or code < -code_max:
+            sat = True
+            code = min(max(code, -code_max), code_max - 1.0)
+        raw = code * lsb
+        if taring:
+            state[i + R_TARE_ACC] += raw
+        reading = raw - state[i + R_TARE]
+        state[i + R_SAT] = 1.0 if sat else 0.0
+        state[i + R_READ] = reading
+        out[k] = reading
+        ring[r, RING_THRUST + k] = reading
+        ring[r, RING_HEALTHY + k] = 0.0 if sat else 1.0
+    if taring:
+        state[S_TARE_LEFT] -= 1.0
+        if state[S_TARE_LEFT] == 0.0:
+            for k in range(n):
+                i = S_ROTORS + NR * k
+                state[i + R_TARE] = state[i + R_TARE_ACC] / state[S_TARE_TOTAL]
+    state[S_LAST_T] = stamp
+    return True
+
+
+class LoadCells(SampledSensor):
+    """The cells of one vehicle: per-cell offset and gain drawn from `rng`, tare, delivery ring.
+
+    `moving_mass` (kg, per rotor) is the motor, rotor and mount mass the cell carries (from the
+    vehicle's parameter file). The World calls `loadcell_update` for every rotor each tick and
+    `loadcell_convert` once per tick with `state`, `params`, `noise.noise`, `ring`.
+    """
+
+    def __init__(self, params: np.ndarray, moving_mass, rng: np.random.Generator, block_ticks: int = 1000):
+        mass = np.atleast_1d(np.asarray(moving_mass, dtype=np.float64))
+        if not 1 <= mass.size <= MAX_ROTORS or np.any(~np.isfinite(mass)) or np.any(mass < 0):
+            raise ValueError(f"moving_mass needs 1..{MAX_ROTORS} finite values >= 0 kg, got {moving_mass!r}")
+        state = np.zeros(N_STATE)
+        self.n = mass.size
+        state[S_N] = self.n
+        for k in range(self.n):
+            i = S_ROTORS + NR * k
+            state[i + R_MASS] = mass[k]
+            state[i + R_OFFSET] = params[P_OFFSET_STD] * rng.standard_normal()
+            state[i + R_GAIN] = 1.0 + params[P_GAIN_STD] * rng.standard_normal()
+        super().__init__(params, state, rng, params[P_RATE], 0.0, NOISE_COLS, RING_COLS, block_ticks)
+
+    def start_tare(self, n_samples: int) -> None:
+        """Average the next `n_samples` conversions (vehicle at rest) into each cell's tare."""
+        if n_samples < 1:
+            raise ValueError(f"tare needs at least one sample, got {n_samples!r}")
+        for k in range(self.n):
+            self.state[S_ROTORS + NR * k + R_TARE_ACC] = 0.0
+        self.state[S_TARE_TOTAL] = self.state[S_TARE_LEFT] = float(n_samples)
+
+    @property
+    def tared(self) -> bool:
+        return self.state[S_TARE_TOTAL] > 0.0 and self.state[S_TARE_LEFT] == 0.0
+
+    def poll(self, now_us: int) -> list[LoadCellSample]:
+        return [self._sample(row) for row in self.poll_rows(now_us)]
+
+    def _sample(self, row: np.ndarray) -> LoadCellSample:
+        n = self.n
+        return LoadCellSample(
+            t_us=int(row[0]),
+            thrust=tuple(float(v) for v in row[RING_THRUST : RING_THRUST + n]),
+            healthy=tuple(bool(v) for v in row[RING_HEALTHY : RING_HEALTHY + n]),
+        )
