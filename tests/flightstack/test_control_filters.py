@@ -1,0 +1,38 @@
+"""Butterworth load-cell filter: the compiled SOS step against scipy, and its design."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from flightstack.control import butterworth
+
+
+@pytest.mark.parametrize("order", [1, 2, 4])
+def test_sos_step_matches_scipy(order):
+    sos = butterworth.design(order, 2.0, 320.0)
+    x = np.random.default_rng(7).normal(size=2000)
+    zi = np.zeros((sos.shape[0], 2))
+    y = np.array([butterworth.sos_step(sos, zi, v) for v in x])
+    np.testing.assert_allclose(y, signal.sosfilt(sos, x), rtol=0, atol=1e-12)
+
+
+def test_design_cutoff_and_unit_dc_gain():
+    sos = butterworth.design(2, 2.0, 320.0)
+    w, h = signal.sosfreqz(sos, worN=[0.0, 2.0], fs=320.0)
+    assert abs(h[0]) == pytest.approx(1.0, abs=1e-9)
+    assert abs(h[1]) == pytest.approx(1 / np.sqrt(2), abs=1e-6)
+
+
+def test_steady_state_start_has_no_transient():
+    sos = butterworth.design(3, 2.0, 320.0)
+    zi = butterworth.steady_state(sos, 0.7)
+    ys = [butterworth.sos_step(sos, zi, 0.7) for _ in range(100)]
+    np.testing.assert_allclose(ys, 0.7, atol=1e-12)
+
+
+@pytest.mark.parametrize("order, cutoff", [(0, 2.0), (2, 0.0), (2, 160.0)])
+def test_bad_design_is_refused(order, cutoff):
+    with pytest.raises(ValueError):
+        butterworth.design(order, cutoff, 320.0)
