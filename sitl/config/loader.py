@@ -59,8 +59,14 @@ def _resolve(name: str | Path) -> tuple[str, str]:
         raise ConfigError(f"{p}: no such parameter file") from None
 
 
-def load_config(name: str | Path, schema: Mapping[str, Spec]) -> dict[str, float | np.ndarray]:
-    """Values of every schema key (floats, or float64 arrays for Specs with a length)."""
+def load_config(
+    name: str | Path, schema: Mapping[str, Spec], overrides: Mapping[str, object] | None = None
+) -> dict[str, float | np.ndarray]:
+    """Values of every schema key (floats, or float64 arrays for Specs with a length).
+
+    `overrides` replaces the value of existing keys (dotted, as in the schema) before any check, so
+    an overridden value is validated like one in the file; overriding an unknown key is an error.
+    """
     where, text = _resolve(name)
     try:
         leaves = _flatten(tomllib.loads(text))
@@ -71,6 +77,10 @@ def load_config(name: str | Path, schema: Mapping[str, Spec]) -> dict[str, float
     unknown = sorted(set(leaves) - set(schema))
     if unknown:
         raise ConfigError(f"{where}: unknown key {unknown[0]!r}")
+    for key, value in (overrides or {}).items():
+        if key not in leaves:
+            raise ConfigError(f"{where}: override of unknown key {key!r}")
+        leaves[key] = {**leaves[key], "value": value}
     out: dict[str, float | np.ndarray] = {}
     for key, spec in schema.items():
         if key not in leaves:

@@ -1,0 +1,231 @@
+"""Equations of motion of the whole plant (body or beam + rotor speeds) and its RK4 step.
+
+Free body (6-DOF): m vdot = m g e_z + R F_b - c_d (v - v_air);  q' = q (x) (0, Omega) / 2;
+I Omega' = M_b - Omega x (I Omega + sum h_i), h_i the rotor's angular momentum (gyroscopic term).
+Each rotor reacts on the airframe with its motor torque lambda I about its axis (drag torque plus
+the rotor's spin-up), counter-clockwise rotors (seen from above) yawing the body clockwise (+z FRD).
+
+See-saw (1-DOF about body y, pivot fixed): Iyy theta'' = sum of rotor moments + gravity
+(-g (Mx cos theta + Mz sin theta), Mx = sum m x, Mz = sum m z in body FRD from the pivot)
+- viscous - Coulomb (smoothed sign, tanh) + deflection stops (stiff spring-dampers that only push).
+Lock-level mode holds the beam at 0 (the paper's open-loop thrust measurements).
+
+Ground contact (free body, a constraint applied after each step): the ground plane is z = 0 and the
+landing gear holds the CoG P_CONTACT_H above it. Below that height the body is put back on the
+ground with no downward velocity (no bounce, no sinking), held level (yaw kept) while its weight
+exceeds the thrust, and its horizontal speed is reduced by Coulomb friction mu N / m.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from sitl.physics.layout import (
+    A_AIR,
+    A_FLUCT,
+    A_SURF,
+    A_THRUST,
+    G_SPIN,
+    G_X,
+    NX,
+    P_CONTACT_H,
+    P_COULOMB,
+    P_COULOMB_W,
+    P_DRAG,
+    P_DT,
+    P_FLAP_E,
+    P_GRAV,
+    P_IR,
+    P_IXX,
+    P_IYY,
+    P_IZZ,
+    P_LAMBDA,
+    P_LOCK,
+    P_MASS,
+    P_MU,
+    P_RIG,
+    P_STATIC_MX,
+    P_STATIC_MZ,
+    P_STOP,
+    P_STOP_C,
+    P_STOP_K,
+    P_VISC,
+    X_OMEGA,
+    X_POS,
+    X_Q,
+    X_RATE,
+    X_VEL,
+)
+from sitl.physics.motor import bus_voltage, motor_current, rotor_accel
+from sitl.physics.quaternion import normalise, rotate, rotate_inverse
+from sitl.physics.rotor import flapping_angle, ground_effect, thrust, vrs_shape
+
+
+@njit(cache=True)
+def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
+    """Rotor i's aerodynamics at state x, (bvx, bvy, bvz) the body velocity in body axes.
+
+    Returns (thrust, fx, fy, fz, mx, my, mz, climb, shape): force (N) and moment (N m, about the
+    body origin, without the motor reaction) in body FRD, the hub's axial climb speed through the
+    air (m/s) and the VRS shape.
+    """
+    omega = x[X_OMEGA + i]
+    rx, ry, rz = g[i, G_X], g[i, G_X + 1], g[i, G_X + 2]
+    px, py, pz = x[X_RATE], x[X_RATE + 1], x[X_RATE + 2]
+    vx = bvx + py * rz - pz * ry  # hub velocity, body: v + Omega x r
+    vy = bvy + pz * rx - px * rz
+    vz = bvz + px * ry - py * rx
+    wx, wy, wz = rotate_inverse(x, X_Q, a[i, A_AIR], a[i, A_AIR + 1], a[i, A_AIR + 2])
+    dv = -vz - wz  # paper's inflow change: hub climb rate + air moving up through the disc
+    climb = wz - vz  # hub climb speed relative to the air (along the rotor axis, up)
+    shape = vrs_shape(p, omega, climb)
+    hub_z = x[X_POS + 2] + rotate(x, X_Q, rx, ry, rz)[2]
+    t = thrust(p, omega, dv, shape, a[i, A_FLUCT], ground_effect(p, a[i, A_SURF] - hub_z))
+    ux, uy = vx - wx, vy - wy  # in-plane hub velocity through the air
+    speed = math.sqrt(ux * ux + uy * uy)
+    if speed > 1e-9:
+        ux /= speed
+        uy /= speed
+    tilt = flapping_angle(p, omega, speed)
+    s, c = math.sin(tilt), math.cos(tilt)
+    fx, fy, fz = -t * s * ux, -t * s * uy, -t * c  # disc tilted away from the relative wind
+    hub = t * p[P_FLAP_E] * tilt  # hub moment about (u x up) = (-uy, ux, 0): nose-up into a headwind
+    mx = ry * fz - rz * fy - hub * uy
+    my = rz * fx - rx * fz + hub * ux
+    mz = rx * fy - ry * fx
+    return t, fx, fy, fz, mx, my, mz, climb, shape
+
+
+@njit(cache=True)
+def beam_pitch(x):
+    """Rig beam angle (rad, +x end up) from the pure-pitch quaternion."""
+    return 2.0 * math.atan2(x[X_Q + 2], x[X_Q])
+
+
+@njit(cache=True)
+def beam_torque(p, theta, rate):
+    """Gravity, pivot friction and deflection-stop moments on the beam (N m, about body y)."""
+    tau = -p[P_GRAV] * (p[P_STATIC_MX] * math.cos(theta) + p[P_STATIC_MZ] * math.sin(theta))
+    tau -= p[P_VISC] * rate + p[P_COULOMB] * math.tanh(rate / p[P_COULOMB_W])
+    over = theta - p[P_STOP]
+    if over > 0.0:
+        tau += min(0.0, -p[P_STOP_K] * over - p[P_STOP_C] * rate)
+    under = -p[P_STOP] - theta
+    if under > 0.0:
+        tau += max(0.0, p[P_STOP_K] * under - p[P_STOP_C] * rate)
+    return tau
+
+
+@njit(cache=True)
+def derivative(x, throttle, p, g, a, dx):
+    """dx/dt of the plant at state x (in place into dx) for ESC throttles throttle[:n]."""
+    n = g.shape[0]
+    vbus = bus_voltage(p, throttle, x[X_OMEGA:], n)
+    fx = fy = fz = mx = my = mz = 0.0
+    hz = 0.0  # rotors' angular momentum along body z
+    bvx, bvy, bvz = rotate_inverse(x, X_Q, x[X_VEL], x[X_VEL + 1], x[X_VEL + 2])
+    for i in range(n):
+        _, rfx, rfy, rfz, rmx, rmy, rmz, _, _ = rotor_wrench(x, p, g, a, i, bvx, bvy, bvz)
+        fx += rfx
+        fy += rfy
+        fz += rfz
+        mx += rmx
+        my += rmy
+        volts = throttle[i] * vbus
+        omega = x[X_OMEGA + i]
+        spin = g[i, G_SPIN]
+        mz += rmz + spin * p[P_LAMBDA] * motor_current(p, volts, omega)
+        hz -= spin * p[P_IR] * omega  # counter-clockwise from above spins about -z (FRD)
+        dx[X_OMEGA + i] = rotor_accel(p, volts, omega)
+    for i in range(n, dx.shape[0] - X_OMEGA):
+        dx[X_OMEGA + i] = 0.0
+    for k in range(6):
+        dx[X_POS + k] = 0.0
+    wp, wq, wr = x[X_RATE], x[X_RATE + 1], x[X_RATE + 2]
+    if p[P_RIG] > 0.0:
+        wp = wr = 0.0
+        dx[X_RATE] = dx[X_RATE + 2] = 0.0
+        if p[P_LOCK] > 0.0:
+            wq = 0.0
+            dx[X_RATE + 1] = 0.0
+        else:
+            dx[X_RATE + 1] = (my + beam_torque(p, beam_pitch(x), wq)) / p[P_IYY]
+    else:
+        m = p[P_MASS]
+        ax, ay, az = rotate(x, X_Q, fx, fy, fz)
+        air_x = air_y = air_z = 0.0
+        for i in range(n):
+            air_x += a[i, A_AIR] / n
+            air_y += a[i, A_AIR + 1] / n
+            air_z += a[i, A_AIR + 2] / n
+        for k in range(3):
+            dx[X_POS + k] = x[X_VEL + k]
+        dx[X_VEL] = (ax - p[P_DRAG] * (x[X_VEL] - air_x)) / m
+        dx[X_VEL + 1] = (ay - p[P_DRAG] * (x[X_VEL + 1] - air_y)) / m
+        dx[X_VEL + 2] = p[P_GRAV] + (az - p[P_DRAG] * (x[X_VEL + 2] - air_z)) / m
+        ixx, iyy, izz = p[P_IXX], p[P_IYY], p[P_IZZ]
+        lx, ly, lz = ixx * wp, iyy * wq, izz * wr + hz  # total angular momentum, body
+        dx[X_RATE] = (mx - (wq * lz - wr * ly)) / ixx
+        dx[X_RATE + 1] = (my - (wr * lx - wp * lz)) / iyy
+        dx[X_RATE + 2] = (mz - (wp * ly - wq * lx)) / izz
+    qw, qx, qy, qz = x[X_Q], x[X_Q + 1], x[X_Q + 2], x[X_Q + 3]
+    dx[X_Q] = 0.5 * (-qx * wp - qy * wq - qz * wr)
+    dx[X_Q + 1] = 0.5 * (qw * wp + qy * wr - qz * wq)
+    dx[X_Q + 2] = 0.5 * (qw * wq + qz * wp - qx * wr)
+    dx[X_Q + 3] = 0.5 * (qw * wr + qx * wq - qy * wp)
+
+
+@njit(cache=True)
+def rk4_step(x, throttle, p, g, a, work):
+    """Advance x (in place) by one tick P_DT with classic RK4; work is float64[5, NX] scratch."""
+    h = p[P_DT]
+    x0, k1, k2, k3, xt = work[0], work[1], work[2], work[3], work[4]
+    for j in range(NX):
+        x0[j] = x[j]
+    derivative(x0, throttle, p, g, a, k1)
+    for j in range(NX):
+        xt[j] = x0[j] + 0.5 * h * k1[j]
+    derivative(xt, throttle, p, g, a, k2)
+    for j in range(NX):
+        xt[j] = x0[j] + 0.5 * h * k2[j]
+    derivative(xt, throttle, p, g, a, k3)
+    for j in range(NX):
+        xt[j] = x0[j] + h * k3[j]
+        k1[j] += 2.0 * k2[j] + 2.0 * k3[j]  # k1 now holds k1 + 2 k2 + 2 k3
+    derivative(xt, throttle, p, g, a, k2)  # k2 now holds k4
+    for j in range(NX):
+        x[j] = x0[j] + h / 6.0 * (k1[j] + k2[j])
+    normalise(x, X_Q)
+    for i in range(g.shape[0]):
+        x[X_OMEGA + i] = max(x[X_OMEGA + i], 0.0)
+
+
+@njit(cache=True)
+def ground_contact(x, p, a, n):
+    """Constraint contact with the ground plane z = 0 (free body only); returns True when resting."""
+    floor = -p[P_CONTACT_H]
+    if p[P_RIG] > 0.0 or x[X_POS + 2] < floor:
+        return False
+    x[X_POS + 2] = floor
+    x[X_VEL + 2] = min(x[X_VEL + 2], 0.0)
+    lift = 0.0
+    for i in range(n):
+        lift += a[i, A_THRUST]
+    m = p[P_MASS]
+    normal = m * p[P_GRAV] - lift
+    if normal <= 0.0:
+        return False
+    # level on the gear, yaw kept
+    qw, qx, qy, qz = x[X_Q], x[X_Q + 1], x[X_Q + 2], x[X_Q + 3]
+    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    x[X_Q], x[X_Q + 1], x[X_Q + 2], x[X_Q + 3] = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
+    for k in range(3):
+        x[X_RATE + k] = 0.0
+    speed = math.hypot(x[X_VEL], x[X_VEL + 1])
+    if speed > 0.0:
+        keep = max(0.0, speed - p[P_MU] * normal / m * p[P_DT]) / speed
+        x[X_VEL] *= keep
+        x[X_VEL + 1] *= keep
+    return True

@@ -1,0 +1,89 @@
+"""Index layout of the physics arrays (module constants: numba folds them into the compiled code).
+
+state  x[NX]        one layout for every vehicle; a rig uses the same quaternion and rates, with the
+                    pivot fixed and only the body-y rate (beam pitch) free.
+params p[NP]        vehicle, motor, battery and rotor constants.
+rotors g[n, NG]     per-rotor geometry: hub position in body FRD from the CoG (quad) or the pivot
+                    (rig), and spin direction.
+aux    a[n, NA]     per-rotor inputs from the environment (local air velocity, surface below) and
+                    outputs of the last tick (thrust, current, hub position, ...).
+bus    b[NB]        battery bus and vehicle-level outputs of the last tick.
+"""
+
+MAX_ROTORS = 4
+
+# state
+X_POS = 0  # position NED (3), m: CoG (quad) or pivot (rig)
+X_VEL = 3  # velocity NED (3), m/s
+X_Q = 6  # attitude quaternion w, x, y, z body FRD -> NED (4)
+X_RATE = 10  # body rates p, q, r (3), rad/s
+X_OMEGA = 13  # rotor speeds (MAX_ROTORS), rad/s, >= 0 (spin sense is in the geometry)
+NX = X_OMEGA + MAX_ROTORS
+
+# params
+P_RIG = 0  # 0: free 6-DOF body, 1: 1-DOF see-saw about body y
+P_LOCK = 1  # rig held level (1) or free (0)
+P_MASS = 2  # kg (quad)
+P_IXX = 3  # kg m^2; for a rig P_IYY is the beam inertia about the pivot
+P_IYY = 4
+P_IZZ = 5
+P_DRAG = 6  # linear body drag, N/(m/s)
+P_CONTACT_H = 7  # CoG height above the ground when landed, m
+P_MU = 8  # ground friction coefficient
+P_GRAV = 9  # m/s^2
+P_STATIC_MX = 10  # rig: sum m_i x_i about the pivot, kg m
+P_STATIC_MZ = 11  # rig: sum m_i z_i (z down, below the pivot positive), kg m
+P_VISC = 12  # rig pivot viscous friction, N m s/rad
+P_COULOMB = 13  # rig pivot Coulomb friction, N m
+P_COULOMB_W = 14  # rate scale of the smoothed Coulomb sign, rad/s
+P_STOP = 15  # deflection stop angle, rad
+P_STOP_K = 16  # stop stiffness, N m/rad
+P_STOP_C = 17  # stop damping, N m s/rad
+P_LAMBDA = 18  # motor flux linkage, V s/rad
+P_RES = 19  # motor resistance, ohm
+P_IR = 20  # rotor + motor bell inertia, kg m^2
+P_EMF = 21  # battery open-circuit voltage, V
+P_RINT = 22  # battery internal resistance, ohm
+P_KT = 23  # N/(rad/s)^2
+P_KQ = 24  # N m/(rad/s)^2
+P_KC = 25  # inflow damping, N/((rad/s)(m/s))
+P_RADIUS = 26  # rotor radius, m
+P_RHO = 27  # air density, kg/m^3
+P_VRS_LOSS = 28  # peak fractional thrust loss in the VRS region
+P_VRS_FLUCT = 29  # peak RMS fractional thrust fluctuation in the VRS region
+P_VRS_NORM = 30  # 1 / peak of the VRS shape function (computed at load)
+P_VRS_A = 31  # per-tick pole of the low-pass fluctuation process
+P_GE_ZMIN = 32  # ground-effect clamp: smallest height / radius used
+P_FLAP_A = 33  # longitudinal flapping per advance ratio, rad
+P_FLAP_E = 34  # flapping moment arm (equivalent hinge offset), m
+P_FLAP_MAX = 35  # flapping angle limit, rad
+P_DT = 36  # base tick, s
+NP = 37
+
+# rotor geometry
+G_X = 0  # hub position body FRD (3), m
+G_SPIN = 3  # +1 counter-clockwise seen from above, -1 clockwise
+NG = 4
+
+# aux: environment inputs (written by the World before each tick)
+A_AIR = 0  # local air velocity at the hub, NED (3), m/s
+A_SURF = 3  # z (NED) of the surface below the hub (ground 0, or the plate's top), m
+# aux: outputs of the last tick (at the end-of-tick state)
+A_THRUST = 4  # N, along the rotor axis, positive up
+A_TORQUE = 5  # aerodynamic drag torque, N m
+A_CURRENT = 6  # motor current, A
+A_CLIMB = 7  # axial climb speed of the hub through the air, m/s
+A_VRS = 8  # VRS shape 0..1 at the current inflow ratio
+A_HUB = 9  # hub position NED (3), m
+A_FAXIAL = 12  # specific force along the rotor axis at the hub (at rest: +g), m/s^2
+A_VAXIAL = 13  # hub velocity along the rotor axis (for the finite-difference acceleration), m/s
+A_FLUCT = 14  # low-pass unit-variance VRS fluctuation process
+NA = 15
+
+# bus
+B_VOLT = 0  # bus voltage, V
+B_CURR = 1  # battery current, A
+B_ACC = 2  # CoG/pivot specific force in body FRD (3), m/s^2 (for the IMU)
+B_VPREV = 5  # velocity NED at the start of the tick (3)
+B_CONTACT = 8  # 1 while resting on the ground
+NB = 9

@@ -1,0 +1,37 @@
+"""Motor, ESC and battery: the paper's rotor equation, a PWM ESC, a battery with internal resistance.
+
+Motor (paper, eq. 7):  (lambda/R) V = I_R wdot + (lambda^2/R) w + kQ w^2,  current I = (V - lambda w)/R,
+so the motor torque lambda I drives the rotor against its drag kQ w^2 (the same torque reacts on the
+airframe). ESC: the averaged model of a PWM bridge, V_motor = throttle * V_bus and battery current
+throttle * I (power in = power out), e.g. Mohan, Undeland, Robbins, "Power Electronics", ch. 7.
+Battery: V_bus = EMF - R_int * I_batt. With the ESC model this is linear in V_bus, solved exactly.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from sitl.physics.layout import P_EMF, P_IR, P_KQ, P_LAMBDA, P_RES, P_RINT
+
+
+@njit(cache=True)
+def bus_voltage(p, throttle, omega, n):
+    """V_bus for throttles throttle[:n] and rotor speeds omega[:n] (rad/s)."""
+    r = p[P_RINT] / p[P_RES]
+    num = p[P_EMF]
+    den = 1.0
+    for i in range(n):
+        num += r * p[P_LAMBDA] * throttle[i] * omega[i]
+        den += r * throttle[i] * throttle[i]
+    return num / den
+
+
+@njit(cache=True)
+def motor_current(p, volts, omega):
+    return (volts - p[P_LAMBDA] * omega) / p[P_RES]
+
+
+@njit(cache=True)
+def rotor_accel(p, volts, omega):
+    """wdot (rad/s^2) of a rotor at `omega` driven with `volts`."""
+    return (p[P_LAMBDA] * motor_current(p, volts, omega) - p[P_KQ] * omega * abs(omega)) / p[P_IR]

@@ -1,0 +1,150 @@
+"""One base tick of the plant: VRS fluctuation process, RK4 step, ground contact, tick outputs.
+
+The environment inputs in aux (local air velocity, surface height per rotor) are held over the
+tick; the outputs (thrust, current, hub position, axial specific force, bus voltage and current,
+body specific force) are evaluated at the end-of-tick state, which is what the sensors sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from sitl.environment.noise import NoiseBlock, take_row
+
+from sitl.physics.dynamics import ground_contact, rk4_step, rotor_wrench
+from sitl.physics.layout import (
+    A_CLIMB,
+    A_CURRENT,
+    A_FAXIAL,
+    A_FLUCT,
+    A_HUB,
+    A_SURF,
+    A_THRUST,
+    A_TORQUE,
+    A_VAXIAL,
+    A_VRS,
+    B_ACC,
+    B_CONTACT,
+    B_CURR,
+    B_VOLT,
+    B_VPREV,
+    G_X,
+    NA,
+    NB,
+    NX,
+    P_DT,
+    P_GRAV,
+    P_KQ,
+    P_VRS_A,
+    X_OMEGA,
+    X_POS,
+    X_Q,
+    X_RATE,
+    X_VEL,
+)
+from sitl.physics.motor import bus_voltage, motor_current
+from sitl.physics.quaternion import rotate, rotate_inverse
+from sitl.physics.vehicle import Vehicle
+
+
+@njit(cache=True)
+def plant_tick(x, throttle, p, g, a, b, work, vrs_noise, row):
+    """Advance the plant by P_DT in place; vrs_noise[row, i] is rotor i's fresh standard normal."""
+    n = g.shape[0]
+    pole = p[P_VRS_A]
+    gain = math.sqrt(1.0 - pole * pole)
+    for i in range(n):
+        a[i, A_FLUCT] = pole * a[i, A_FLUCT] + gain * vrs_noise[row, i]
+    for k in range(3):
+        b[B_VPREV + k] = x[X_VEL + k]
+    rk4_step(x, throttle, p, g, a, work)
+    b[B_CONTACT] = 1.0 if ground_contact(x, p, a, n) else 0.0
+    plant_outputs(x, throttle, p, g, a, b, True)
+
+
+@njit(cache=True)
+def plant_outputs(x, throttle, p, g, a, b, differentiate):
+    """Write the tick outputs of state x into aux and bus (finite differences only if differentiate)."""
+    n = g.shape[0]
+    dt = p[P_DT]
+    vbus = bus_voltage(p, throttle, x[X_OMEGA:], n)
+    ibat = 0.0
+    ux, uy, uz = rotate(x, X_Q, 0.0, 0.0, -1.0)  # rotor axis (up) in NED
+    bvx, bvy, bvz = rotate_inverse(x, X_Q, x[X_VEL], x[X_VEL + 1], x[X_VEL + 2])
+    for i in range(n):
+        t, _, _, _, _, _, _, climb, shape = rotor_wrench(x, p, g, a, i, bvx, bvy, bvz)
+        omega = x[X_OMEGA + i]
+        current = motor_current(p, throttle[i] * vbus, omega)
+        ibat += throttle[i] * current
+        a[i, A_THRUST] = t
+        a[i, A_TORQUE] = p[P_KQ] * omega * omega
+        a[i, A_CURRENT] = current
+        a[i, A_CLIMB] = climb
+        a[i, A_VRS] = shape
+        rx, ry, rz = g[i, G_X], g[i, G_X + 1], g[i, G_X + 2]
+        hx, hy, hz = rotate(x, X_Q, rx, ry, rz)
+        a[i, A_HUB] = x[X_POS] + hx
+        a[i, A_HUB + 1] = x[X_POS + 1] + hy
+        a[i, A_HUB + 2] = x[X_POS + 2] + hz
+        wp, wq, wr = x[X_RATE], x[X_RATE + 1], x[X_RATE + 2]
+        vx, vy, vz = rotate(x, X_Q, wq * rz - wr * ry, wr * rx - wp * rz, wp * ry - wq * rx)
+        vax = (x[X_VEL] + vx) * ux + (x[X_VEL + 1] + vy) * uy + (x[X_VEL + 2] + vz) * uz
+        if differentiate:
+            a[i, A_FAXIAL] = (vax - a[i, A_VAXIAL]) / dt - p[P_GRAV] * uz
+        else:
+            a[i, A_FAXIAL] = -p[P_GRAV] * uz
+        a[i, A_VAXIAL] = vax
+    b[B_VOLT] = vbus
+    b[B_CURR] = ibat
+    ax = ay = 0.0
+    az = -p[P_GRAV]
+    if differentiate:
+        ax = (x[X_VEL] - b[B_VPREV]) / dt
+        ay = (x[X_VEL + 1] - b[B_VPREV + 1]) / dt
+        az = (x[X_VEL + 2] - b[B_VPREV + 2]) / dt - p[P_GRAV]
+    fx, fy, fz = rotate_inverse(x, X_Q, ax, ay, az)
+    b[B_ACC], b[B_ACC + 1], b[B_ACC + 2] = fx, fy, fz
+
+
+@njit(cache=True)
+def run_plant(x, throttle, p, g, a, b, work, vrs_noise, vrs_state, n_ticks):
+    """n_ticks plant ticks at constant throttle (environment inputs in aux held), for the tests."""
+    for _ in range(n_ticks):
+        plant_tick(x, throttle, p, g, a, b, work, vrs_noise, take_row(vrs_state, vrs_noise))
+
+
+class Plant:
+    """The plant's arrays for one vehicle: state, parameters, geometry, aux, bus, scratch, VRS noise.
+
+    The VRS fluctuation normals come from `rng` in blocks (sitl.environment.noise.NoiseBlock);
+    `vrs_state[0]` is the block's cursor.
+    """
+
+    def __init__(self, vehicle: Vehicle, rng: np.random.Generator, block_ticks: int = 4096):
+        self.vehicle = vehicle
+        self.x = vehicle.state0.copy()
+        self.p = vehicle.params
+        self.g = vehicle.rotors
+        n = vehicle.n_rotors
+        self.a = np.zeros((n, NA))
+        self.a[:, A_SURF] = 0.0  # the ground, until the environment says otherwise
+        self.b = np.zeros(NB)
+        self.work = np.zeros((5, NX))
+        self.vrs_state = np.zeros(1)
+        self.vrs = NoiseBlock(rng, block_ticks, n)
+        self.throttle = np.zeros(n)
+        plant_outputs(self.x, self.throttle, self.p, self.g, self.a, self.b, False)
+
+    def run(self, n_ticks: int, throttle) -> None:
+        """n_ticks at constant throttle (clipped to 0..1), refilling the noise block as needed."""
+        self.throttle[:] = np.clip(np.asarray(throttle, dtype=np.float64), 0.0, 1.0)
+        left = n_ticks
+        while left > 0:
+            k = min(left, self.vrs.rows)
+            run_plant(self.x, self.throttle, self.p, self.g, self.a, self.b, self.work,
+                      self.vrs.noise, self.vrs_state, k)
+            self.vrs.refill(self.vrs_state)
+            left -= k
