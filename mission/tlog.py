@@ -98,6 +98,13 @@ class Collector:
         else:
             self._named.setdefault(m.name, _Stream()).add(t, (m.value,))
 
+    def latest_position(self) -> tuple[float, float, float] | None:
+        """The newest LOCAL_POSITION_NED (else mocap) sample, cheaply, for waits on a live link."""
+        for stream in (self._lpos, self._mocap):
+            if stream.v:
+                return stream.v[-1]
+        return None
+
     def telemetry(self, path: str = "<link>") -> Telemetry:
         return Telemetry(
             path=path,
