@@ -4,7 +4,7 @@ Geometry (paper, Sec. ground effect): a horizontal plate `gap_below_rotor` below
 (at the rig's level attitude), its `length` side along the beam starting `gap_from_seesaw` out from
 the pivot, its `width` side along the travel. The leading edge moves from `start_offset` to
 `end_offset` relative to the rotor centre along the travel direction, waits, returns, waits, for
-`repetitions` cycles, then stays out.
+`repetitions` cycles (the file's default, or as started), then stays out.
 
 Motion profile (documented choice; the paper gives only distance and duration): each translation
 follows a half-cosine, s = s0 + (s1 - s0)(1 - cos(pi tau / T)) / 2, so the plate starts and stops
@@ -37,9 +37,9 @@ N_PARAMS = 9
 
 # state: leading-edge offset now, cycle start (-1: idle), plate top z and ground z (NED, m),
 # rotor centre (N, E), unit beam direction (N, E, pivot -> rotor), unit travel direction (N, E),
-# along-beam coordinate of the plate's inner edge relative to the rotor centre
-S_LEAD, S_T0, S_Z_TOP, S_Z_GROUND, S_RN, S_RE, S_BN, S_BE, S_TN, S_TE, S_INNER = range(11)
-N_STATE = 11
+# along-beam coordinate of the plate's inner edge relative to the rotor centre, cycles to run
+S_LEAD, S_T0, S_Z_TOP, S_Z_GROUND, S_RN, S_RE, S_BN, S_BE, S_TN, S_TE, S_INNER, S_REPS = range(12)
+N_STATE = 12
 
 
 def load_plate_params(name: str = "plate") -> np.ndarray:
@@ -65,17 +65,14 @@ def plate_cycle_duration_us(params):
 
 @njit(cache=True)
 def plate_lead_offset(params, elapsed_us):
-    """Leading-edge offset (m) from the rotor centre along the travel, `elapsed_us` into the cycles.
-
-    start_offset before the start and after the last repetition.
-    """
+    """Leading-edge offset (m) from the rotor centre along the travel, `elapsed_us` into the
+    repeating in-wait-out-wait cycle (start_offset before the start)."""
     s0, s1 = params[P_S0], params[P_S1]
-    cycle = plate_cycle_duration_us(params)
-    if elapsed_us < 0 or elapsed_us >= cycle * np.int64(params[P_REPS]):
+    if elapsed_us < 0:
         return s0
     travel = np.int64(params[P_TRAVEL_US])
     wait = np.int64(params[P_WAIT_US])
-    t = elapsed_us % cycle
+    t = elapsed_us % plate_cycle_duration_us(params)
     if t < travel:
         return s0 + (s1 - s0) * 0.5 * (1.0 - math.cos(math.pi * t / travel))
     if t < travel + wait:
@@ -87,9 +84,16 @@ def plate_lead_offset(params, elapsed_us):
 
 @njit(cache=True)
 def plate_step(state, params, t_us):
-    """Move the plate to its position at `t_us` (in place); idle plates stay at start_offset."""
-    if state[S_T0] >= 0.0:
-        state[S_LEAD] = plate_lead_offset(params, t_us - np.int64(state[S_T0]))
+    """Move the plate to its position at `t_us` (in place). After its last repetition the plate
+    stays out (start_offset) and the sequence stops."""
+    if state[S_T0] < 0.0:
+        return
+    elapsed = t_us - np.int64(state[S_T0])
+    if elapsed >= plate_cycle_duration_us(params) * np.int64(state[S_REPS]):
+        state[S_T0] = -1.0
+        state[S_LEAD] = params[P_S0]
+    else:
+        state[S_LEAD] = plate_lead_offset(params, elapsed)
 
 
 @njit(cache=True)
@@ -119,6 +123,7 @@ class Plate:
         self.state[S_Z_GROUND] = ground_z
         self.state[S_Z_TOP] = math.inf
         self.state[S_INNER] = math.inf  # not placed: over nothing
+        self.state[S_REPS] = params[P_REPS]
 
     def place(self, rotor_centre, pivot, travel) -> None:
         """Put the plate under `rotor_centre` (NED, m) of a rig pivoting at `pivot` (NED, m),
@@ -138,10 +143,19 @@ class Plate:
         self.state[S_Z_TOP] = r[2] + self.params[P_GAP_Z]
         self.state[S_INNER] = self.params[P_GAP_PIVOT] - reach
 
-    def start(self, t_us: int) -> None:
-        """Begin the in/out cycles at simulated time `t_us`."""
+    def start(self, t_us: int, repetitions: int | None = None) -> None:
+        """Begin `repetitions` in/out cycles (default: the file's, the paper's 10) at `t_us`."""
+        reps = self.params[P_REPS] if repetitions is None else repetitions
+        if reps != int(reps) or reps < 1:
+            raise ValueError(f"plate repetitions must be a whole number >= 1, got {repetitions!r}")
+        self.state[S_REPS] = float(reps)
         self.state[S_T0] = float(t_us)
+
+    def stop(self) -> None:
+        """Withdraw the plate to its start position now."""
+        self.state[S_T0] = -1.0
+        self.state[S_LEAD] = self.params[P_S0]
 
     @property
     def sequence_duration_us(self) -> int:
-        return int(plate_cycle_duration_us(self.params) * self.params[P_REPS])
+        return int(plate_cycle_duration_us(self.params) * self.state[S_REPS])

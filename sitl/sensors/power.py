@@ -1,0 +1,93 @@
+"""INA226 power monitor: bus voltage and current (through the shunt) at its register resolution.
+
+At each sample (exact clock) the bus voltage and the shunt voltage I R_shunt get white noise, are
+quantised to 1.25 mV and 2.5 uV (INA226 datasheet) and clipped to the input ranges; the current is
+the quantised shunt voltage over R_shunt, as the board's firmware computes it. Samples are stamped
+with the instant they describe and become visible after the conversion time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from flightstack.types import PowerSample
+from sitl.config import Spec, load_config
+from sitl.environment.noise import take_row
+from sitl.sensors.clock import H_COUNT, H_K, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
+
+SCHEMA = {
+    "ina226.rate": Spec("Hz", positive=True),
+    "ina226.latency": Spec("s", min=0.0, max=1.0),
+    "ina226.shunt_resistance": Spec("ohm", positive=True),
+    "ina226.shunt_lsb": Spec("V", positive=True),
+    "ina226.bus_lsb": Spec("V", positive=True),
+    "ina226.shunt_full_scale": Spec("V", positive=True),
+    "ina226.bus_full_scale": Spec("V", positive=True),
+    "ina226.shunt_noise": Spec("V", min=0.0),
+    "ina226.bus_noise": Spec("V", min=0.0),
+}
+
+P_RATE, P_LATENCY_US, P_SHUNT, P_SHUNT_LSB, P_BUS_LSB, P_SHUNT_FS, P_BUS_FS, P_SHUNT_NOISE, P_BUS_NOISE = range(9)
+N_PARAMS = 9
+
+N_STATE = N_HEADER
+NOISE_COLS = 2
+RING_V, RING_I = 2, 3  # ring row: stamp, visible, voltage, current
+RING_COLS = 4
+
+
+def load_power_params(name: str = "power") -> np.ndarray:
+    """Parameter array (indices P_*) from a power-monitor parameter file."""
+    c = load_config(name, SCHEMA)
+    p = np.zeros(N_PARAMS)
+    p[P_RATE] = check_rate(name, c["ina226.rate"])
+    p[P_LATENCY_US] = round(c["ina226.latency"] * 1e6)
+    p[P_SHUNT] = c["ina226.shunt_resistance"]
+    p[P_SHUNT_LSB], p[P_BUS_LSB] = c["ina226.shunt_lsb"], c["ina226.bus_lsb"]
+    p[P_SHUNT_FS], p[P_BUS_FS] = c["ina226.shunt_full_scale"], c["ina226.bus_full_scale"]
+    p[P_SHUNT_NOISE], p[P_BUS_NOISE] = c["ina226.shunt_noise"], c["ina226.bus_noise"]
+    return p
+
+
+@njit(cache=True)
+def _quantise(v, lsb, lo, hi):
+    return min(max(math.floor(v / lsb + 0.5) * lsb, lo), hi)
+
+
+@njit(cache=True)
+def power_sample(state, params, noise, ring, t_us, voltage, current):
+    """If a reading is due at `t_us`, write (voltage V, current A) as measured to the ring; True then.
+
+    Consumes one noise row (2 normals) per reading.
+    """
+    stamp = due_stamp(state, H_K, params[P_RATE], t_us)
+    if stamp < 0:
+        return False
+    row = take_row(state, noise)
+    r = ring_row(state, H_COUNT, ring)
+    ring[r, 0] = stamp
+    ring[r, 1] = stamp + params[P_LATENCY_US]
+    fs = params[P_SHUNT_FS]
+    ring[r, RING_V] = _quantise(voltage + params[P_BUS_NOISE] * noise[row, 0], params[P_BUS_LSB], 0.0, params[P_BUS_FS])
+    shunt = _quantise(current * params[P_SHUNT] + params[P_SHUNT_NOISE] * noise[row, 1], params[P_SHUNT_LSB], -fs, fs)
+    ring[r, RING_I] = shunt / params[P_SHUNT]
+    return True
+
+
+class PowerMonitor(SampledSensor):
+    """The INA226's noise block and delivery ring."""
+
+    def __init__(self, params: np.ndarray, rng: np.random.Generator, block_ticks: int = 1000):
+        super().__init__(
+            params, np.zeros(N_STATE), rng, params[P_RATE], params[P_LATENCY_US] * 1e-6, NOISE_COLS, RING_COLS, block_ticks
+        )
+
+    def poll(self, now_us: int) -> list[PowerSample]:
+        """Readings visible by `now_us`, stamped with the instant they describe."""
+        return [
+            PowerSample(t_us=int(row[0]), voltage=float(row[RING_V]), current=float(row[RING_I]))
+            for row in self.poll_rows(now_us)
+        ]
