@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sitl.config import Spec, load_config
+from sitl.config import ConfigError, Spec, load_config
 from sitl.environment.noise import NoiseBlock, take_row
 
 SCHEMA = {
@@ -59,12 +59,12 @@ N_STATE = 19
 NOISE_COLS = 3
 
 
-def load_fan_params(name: str = "fan") -> np.ndarray:
+def load_fan_params(name: str = "fan", overrides: dict | None = None) -> np.ndarray:
     """Parameter array (indices P_*) from a fan parameter file."""
-    c = load_config(name, SCHEMA)
+    c = load_config(name, SCHEMA, overrides)
     n_up = round(1.0 / c["schedule.step"])
     if abs(n_up * c["schedule.step"] - 1.0) > 1e-9:
-        raise ValueError(f"{name}: schedule.step {c['schedule.step']} must divide 100 % into whole steps")
+        raise ConfigError(f"{name}: 'schedule.step': {c['schedule.step']} must divide 100 % into whole steps")
     p = np.zeros(N_PARAMS)
     p[P_D], p[P_L], p[P_UT] = c["jet.diameter"], c["jet.test_distance"], c["jet.test_speed"]
     p[P_B], p[P_S], p[P_CORE] = c["jet.decay_constant"], c["jet.spreading_rate"], c["jet.core_length"]

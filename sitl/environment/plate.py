@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sitl.config import Spec, load_config
+from sitl.config import ConfigError, Spec, load_config
 
 SCHEMA = {
     "geometry.length": Spec("m", positive=True),
@@ -42,11 +42,11 @@ S_LEAD, S_T0, S_Z_TOP, S_Z_GROUND, S_RN, S_RE, S_BN, S_BE, S_TN, S_TE, S_INNER, 
 N_STATE = 12
 
 
-def load_plate_params(name: str = "plate") -> np.ndarray:
+def load_plate_params(name: str = "plate", overrides: dict | None = None) -> np.ndarray:
     """Parameter array (indices P_*) from a plate parameter file."""
-    c = load_config(name, SCHEMA)
+    c = load_config(name, SCHEMA, overrides)
     if c["motion.repetitions"] != round(c["motion.repetitions"]):
-        raise ValueError(f"{name}: motion.repetitions must be a whole number, got {c['motion.repetitions']}")
+        raise ConfigError(f"{name}: 'motion.repetitions': {c['motion.repetitions']} must be a whole number")
     p = np.zeros(N_PARAMS)
     p[P_LENGTH], p[P_WIDTH] = c["geometry.length"], c["geometry.width"]
     p[P_GAP_Z], p[P_GAP_PIVOT] = c["geometry.gap_below_rotor"], c["geometry.gap_from_seesaw"]

@@ -46,9 +46,9 @@ N_STATE = 6
 NOISE_COLS = 3
 
 
-def load_wind_params(name: str = "wind") -> dict[str, float]:
+def load_wind_params(name: str = "wind", overrides: dict | None = None) -> dict[str, float]:
     """The wind file's values (altitude, minimum airspeed, initial setting)."""
-    return load_config(name, SCHEMA)
+    return load_config(name, SCHEMA, overrides)
 
 
 def dryden_scales(altitude_m: float, sigma_u: float) -> tuple[float, float, float, float]:

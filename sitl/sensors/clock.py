@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from sitl.config import ConfigError
 from sitl.environment.noise import NoiseBlock
 
 STAMP = 0  # ring columns common to every sensor
@@ -28,10 +29,10 @@ N_HEADER = 3
 MAX_RATE_HZ = 1000.0  # one sample per 1 ms base tick at most
 
 
-def check_rate(name: str, rate_hz: float) -> float:
+def check_rate(file: str, key: str, rate_hz: float) -> float:
     """A sample rate must be a whole number of hertz (exact clocks) no faster than the base tick."""
     if rate_hz != round(rate_hz) or not 1.0 <= rate_hz <= MAX_RATE_HZ:
-        raise ValueError(f"{name}: rate {rate_hz!r} Hz must be a whole number in 1..{MAX_RATE_HZ:g}")
+        raise ConfigError(f"{file}: {key}: {rate_hz!r} Hz must be a whole number in 1..{MAX_RATE_HZ:g}")
     return rate_hz
 
 

@@ -3,7 +3,8 @@
 At each sample (exact 100 Hz clock) the true attitude quaternion becomes aerospace ZYX Euler angles
 (the flight stack's roll/pitch/yaw; the BNO055's own register convention differs and is converted
 on the real board), and every channel gets its per-seed bias, white noise and the BNO055's output
-resolution. Angles wrap to [-pi, pi) (pitch stays within +/-pi/2). Samples are stamped with the
+resolution; rates and specific force clip at the fusion-mode ranges (2000 deg/s, 4 g). Angles wrap
+to [-pi, pi) (pitch stays within +/-pi/2). Samples are stamped with the
 instant they describe and become visible `latency` later (fusion period plus bus read).
 """
 
@@ -32,12 +33,14 @@ SCHEMA = {
     "imu.angle_resolution": Spec("deg", positive=True),
     "imu.rate_resolution": Spec("deg/s", positive=True),
     "imu.accel_resolution": Spec("m/s^2", positive=True),
+    "imu.rate_range": Spec("deg/s", positive=True),
+    "imu.accel_range": Spec("m/s^2", positive=True),
 }
 
 # parameters: rate, latency (us), per-channel noise (9: roll, pitch, yaw, p, q, r, ax, ay, az),
-# per-channel bias std (9, used at construction), per-channel resolution (9)
-P_RATE, P_LATENCY_US, P_NOISE, P_BIAS_STD, P_RES = 0, 1, 2, 11, 20
-N_PARAMS = 29
+# per-channel bias std (9, used at construction), resolution (9), range (9; angles unbounded)
+P_RATE, P_LATENCY_US, P_NOISE, P_BIAS_STD, P_RES, P_RANGE = 0, 1, 2, 11, 20, 29
+N_PARAMS = 38
 N_CH = 9
 
 S_BIAS = N_HEADER  # per-channel bias (9), drawn at construction
@@ -47,12 +50,12 @@ RING_VALUES = 2  # ring row: stamp, visible, the 9 channels
 RING_COLS = RING_VALUES + N_CH
 
 
-def load_imu_params(name: str = "imu") -> np.ndarray:
+def load_imu_params(name: str = "imu", overrides: dict | None = None) -> np.ndarray:
     """Parameter array (indices P_*) from an IMU parameter file (angles in the file in degrees)."""
-    c = load_config(name, SCHEMA)
+    c = load_config(name, SCHEMA, overrides)
     d = math.radians
     p = np.zeros(N_PARAMS)
-    p[P_RATE] = check_rate(name, c["imu.rate"])
+    p[P_RATE] = check_rate(name, "imu.rate", c["imu.rate"])
     p[P_LATENCY_US] = round(c["imu.latency"] * 1e6)
     p[P_NOISE : P_NOISE + N_CH] = [d(c["imu.angle_noise"])] * 2 + [d(c["imu.yaw_noise"])] + [
         d(c["imu.rate_noise"])
@@ -63,6 +66,7 @@ def load_imu_params(name: str = "imu") -> np.ndarray:
     p[P_RES : P_RES + N_CH] = [d(c["imu.angle_resolution"])] * 3 + [d(c["imu.rate_resolution"])] * 3 + [
         c["imu.accel_resolution"]
     ] * 3
+    p[P_RANGE : P_RANGE + N_CH] = [math.inf] * 3 + [d(c["imu.rate_range"])] * 3 + [c["imu.accel_range"]] * 3
     return p
 
 
@@ -101,6 +105,8 @@ def imu_sample(state, params, noise, ring, t_us, q, rates, specific_force):
             m = _wrap(m)
         elif k == 1:
             m = min(max(m, -0.5 * math.pi), 0.5 * math.pi)
+        else:
+            m = min(max(m, -params[P_RANGE + k]), params[P_RANGE + k])
         res = params[P_RES + k]
         v[k] = math.floor(m / res + 0.5) * res
     return True

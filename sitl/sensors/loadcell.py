@@ -73,12 +73,16 @@ RING_COLS = RING_HEALTHY + MAX_ROTORS
 NOISE_COLS = 2 * MAX_ROTORS  # white noise and drift increment per cell
 
 
-def load_loadcell_params(cell: str = "loadcell_column", adc: str = "nau7802") -> np.ndarray:
-    """Parameter array (indices P_*) for a cell type ("loadcell_beam" | "loadcell_column") on the ADC."""
-    c = load_config(cell, CELL_SCHEMA)
-    a = load_config(adc, ADC_SCHEMA)
+def load_loadcell_params(cell: str = "loadcell_column", adc: str = "nau7802", overrides: dict | None = None) -> np.ndarray:
+    """Parameter array (indices P_*) for a cell type ("loadcell_beam" | "loadcell_column") on the ADC.
+
+    `overrides` keys starting "adc." go to the ADC file, the others to the cell file.
+    """
+    overrides = overrides or {}
+    c = load_config(cell, CELL_SCHEMA, {k: v for k, v in overrides.items() if not k.startswith("adc.")})
+    a = load_config(adc, ADC_SCHEMA, {k: v for k, v in overrides.items() if k.startswith("adc.")})
     p = np.zeros(N_PARAMS)
-    p[P_RATE] = check_rate(adc, a["adc.rate"])
+    p[P_RATE] = check_rate(adc, "adc.rate", a["adc.rate"])
     p[P_RATING] = c["cell.rating"]
     volts_per_newton = c["cell.sensitivity"] * 1e-3 * a["adc.reference"] / c["cell.rating"]
     full_scale = a["adc.reference"] / a["adc.pga_gain"]  # differential span, -VREF/2G .. +VREF/2G

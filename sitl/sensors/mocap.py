@@ -36,11 +36,11 @@ RING_POS, RING_Q = 2, 5  # ring row: stamp, visible, position (3), q (4)
 RING_COLS = 9
 
 
-def load_mocap_params(name: str = "mocap") -> np.ndarray:
+def load_mocap_params(name: str = "mocap", overrides: dict | None = None) -> np.ndarray:
     """Parameter array (indices P_*) from a motion-capture parameter file."""
-    c = load_config(name, SCHEMA)
+    c = load_config(name, SCHEMA, overrides)
     p = np.zeros(N_PARAMS)
-    p[P_RATE] = check_rate(name, c["mocap.rate"])
+    p[P_RATE] = check_rate(name, "mocap.rate", c["mocap.rate"])
     p[P_LATENCY_US] = round(c["mocap.latency"] * 1e6)
     p[P_POS_NOISE] = c["mocap.position_noise"]
     p[P_ATT_NOISE] = math.radians(c["mocap.attitude_noise"])

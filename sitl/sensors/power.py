@@ -39,11 +39,11 @@ RING_V, RING_I = 2, 3  # ring row: stamp, visible, voltage, current
 RING_COLS = 4
 
 
-def load_power_params(name: str = "power") -> np.ndarray:
+def load_power_params(name: str = "power", overrides: dict | None = None) -> np.ndarray:
     """Parameter array (indices P_*) from a power-monitor parameter file."""
-    c = load_config(name, SCHEMA)
+    c = load_config(name, SCHEMA, overrides)
     p = np.zeros(N_PARAMS)
-    p[P_RATE] = check_rate(name, c["ina226.rate"])
+    p[P_RATE] = check_rate(name, "ina226.rate", c["ina226.rate"])
     p[P_LATENCY_US] = round(c["ina226.latency"] * 1e6)
     p[P_SHUNT] = c["ina226.shunt_resistance"]
     p[P_SHUNT_LSB], p[P_BUS_LSB] = c["ina226.shunt_lsb"], c["ina226.bus_lsb"]
