@@ -1,0 +1,75 @@
+"""1-DOF see-saw rigs: pendulum period, balance thrust, deflection stops, lock-level."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sitl.config import load_config
+from sitl.physics import layout as L
+from sitl.physics.dynamics import beam_pitch
+from sitl.physics.plant import Plant
+from sitl.physics.vehicle import RIG_BALLAST, RIG_ROTORS, load_vehicle, rig_schema
+
+FRICTIONLESS = {"dual_rotor.pivot.viscous": 0.0, "dual_rotor.pivot.coulomb": 0.0}
+
+
+def set_pitch(plant, theta):
+    plant.x[L.X_Q : L.X_Q + 4] = [math.cos(theta / 2), 0.0, math.sin(theta / 2), 0.0]
+
+
+def pitch_trace(plant, ticks, throttle):
+    out = np.empty(ticks)
+    for k in range(ticks):
+        plant.run(1, throttle)
+        out[k] = beam_pitch(plant.x)
+    return out
+
+
+def test_small_angle_period_matches_compound_pendulum():
+    c = load_config("dual_rotor", rig_schema(RIG_ROTORS["seesaw"], RIG_BALLAST["seesaw"]))
+    m_r, z_r = c["rotor_assembly.mass"], c["rotor_assembly.below_pivot"]
+    inertia = 2 * m_r * (0.35**2 + z_r**2) + c["beam.mass"] * (c["beam.length"] ** 2 / 12 + c["beam.below_pivot"] ** 2)
+    inertia += float(np.sum(c["ballast.mass"] * (c["ballast.x"] ** 2 + c["ballast.below_pivot"] ** 2)))
+    mz = 2 * m_r * z_r + c["beam.mass"] * c["beam.below_pivot"] + float(np.sum(c["ballast.mass"] * c["ballast.below_pivot"]))
+    period = 2 * math.pi * math.sqrt(inertia / (9.80665 * mz))
+
+    plant = Plant(load_vehicle("seesaw", overrides=FRICTIONLESS), np.random.default_rng(3))
+    set_pitch(plant, math.radians(1.0))
+    theta = pitch_trace(plant, int(3.2 * period * 1000), [0.0, 0.0])
+    down = np.flatnonzero((theta[:-1] > 0) & (theta[1:] <= 0))
+    # interpolated downward zero crossings, one period apart
+    crossings = down + theta[down] / (theta[down] - theta[down + 1])
+    measured = np.diff(crossings).mean() * 1e-3
+    assert len(crossings) >= 3
+    assert measured == pytest.approx(period, rel=1e-3)
+    assert np.max(np.abs(theta)) == pytest.approx(math.radians(1.0), rel=1e-4)  # no friction, no loss
+
+
+def test_single_rotor_balances_at_the_papers_thrust():
+    v = load_vehicle("single-rotor")
+    p = v.params
+    balance = p[L.P_GRAV] * p[L.P_STATIC_MX] / v.rotors[0, L.G_X]  # thrust x arm = weight moment
+    assert balance / p[L.P_GRAV] == pytest.approx(0.120, abs=0.005)  # paper: ~120 g
+
+
+def test_unpowered_single_rotor_rests_on_its_stop():
+    plant = Plant(load_vehicle("single-rotor"), np.random.default_rng(4))
+    theta = pitch_trace(plant, 4000, [0.0])
+    stop = plant.p[L.P_STOP]
+    assert theta.min() > -stop - math.radians(1.5)  # the stop holds within its compression
+    assert theta[-1] == pytest.approx(-stop, abs=math.radians(0.3))
+    assert abs(plant.x[L.X_RATE + 1]) < 1e-3
+
+
+def test_full_throttle_drives_the_beam_onto_the_other_stop():
+    plant = Plant(load_vehicle("single-rotor"), np.random.default_rng(5))
+    theta = pitch_trace(plant, 3000, [1.0])
+    assert theta[-1] == pytest.approx(plant.p[L.P_STOP], abs=math.radians(1.0))
+
+
+def test_lock_level_holds_the_beam_at_zero():
+    plant = Plant(load_vehicle("single-rotor", lock_level=True), np.random.default_rng(6))
+    theta = pitch_trace(plant, 1000, [1.0])
+    assert np.all(theta == 0.0)
+    assert plant.a[0, L.A_THRUST] > 1.5  # the rotor still produces (and measures) thrust
