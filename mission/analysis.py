@@ -49,7 +49,7 @@ def align_record(rec: Record, tau: np.ndarray) -> Aligned:
     thrust = np.stack([metrics.align(rec.thrust.t_us, rec.thrust.values, s, tau).reshape(tau.size, -1) for s in starts])
     error = None
     if rec.position is not None and rec.setpoint is not None:
-        error = run_errors(rec.position, np.asarray(rec.setpoint), starts, tau)
+        error = run_errors(rec.position, rec.setpoint, starts, tau)
     return Aligned(np.degrees(pitch), thrust, error)
 
 
@@ -57,8 +57,9 @@ def _finite(x: float | None) -> float | None:
     return None if x is None or not math.isfinite(x) else float(x)
 
 
-def analyse(protocol: Protocol, records: dict[str, Record], seed: int, limit_deg: float | None) -> Analysis:
-    """Align every run and compute the summary; `limit_deg` is the rig's deflection stop (None in flight)."""
+def analyse(protocol: Protocol, records: dict[str, Record], seed: int) -> Analysis:
+    """Align every run and compute the summary."""
+    limit_deg = protocol.limit_deg
     tau = metrics.time_grid(protocol.before[0], protocol.window[1], RATE_HZ)
     aligned = {mode: align_record(rec, tau) for mode, rec in records.items()}
     modes: dict[str, dict] = {}

@@ -8,12 +8,11 @@ match the disturbance the world actually runs.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-
-from sitl.environment import fan, plate
 
 SETTLE_S = 3.0  # paper: 3 s of settled air between the end of one disturbance and the next
 LEAD_IN_S = 8.0  # chosen: time to level the rig / take off and settle before run 1 (> SETTLE_S)
@@ -31,16 +30,32 @@ class Protocol:
     net_thrust: bool  # report the rise of total thrust (the dual rig's second rotor compensates)
     runs: int = 10  # paper: 10 runs per controller
 
+    # the world's modules are imported where needed: building the CLI must not pay numba's import
+
     @cached_property
     def _params(self) -> np.ndarray:
+        from sitl.environment import fan, plate
+
         return fan.load_fan_params() if self.disturbance == "fan" else plate.load_plate_params()
 
     @property
     def run_s(self) -> float:
         """One run, start to start: the fan schedule with its trailing settled air, or one plate cycle."""
+        from sitl.environment import fan, plate
+
         if self.disturbance == "fan":
             return int(fan.fan_schedule_duration_us(self._params)) * 1e-6
         return int(plate.plate_cycle_duration_us(self._params)) * 1e-6
+
+    @cached_property
+    def limit_deg(self) -> float | None:
+        """The rig's mechanical deflection stop (from its parameter file); None in free flight."""
+        from sitl.physics import layout
+        from sitl.physics.vehicle import load_vehicle
+
+        if self.flight:
+            return None
+        return math.degrees(load_vehicle(self.vehicle).params[layout.P_STOP])
 
     @property
     def before(self) -> tuple[float, float]:
@@ -55,6 +70,8 @@ class Protocol:
     def disturbance_level(self, tau: np.ndarray) -> np.ndarray:
         """The disturbance against time after its start, 0..1 (fan throttle, or plate coverage of the
         rotor: 0 with the plate out, 1 fully in), for the figures' overlay."""
+        from sitl.environment import fan, plate
+
         us = np.round(np.asarray(tau) * 1e6).astype(np.int64)
         if self.disturbance == "fan":
             return np.array([fan.fan_schedule_throttle(self._params, u) for u in us])

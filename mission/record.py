@@ -25,5 +25,5 @@ class Record:
     pitch: Series  # rad, positive nose-up / +x end up
     thrust: Series  # (n, rotors) measured rotor thrust, N
     position: Series | None  # (n, 3) NED, m (free flight only)
-    setpoint: tuple[float, float, float] | None  # NED, m, the position held (free flight only)
+    setpoint: Series | None  # (n, 3) NED, m, the position set-point the vehicle flew to (free flight only)
     starts_us: tuple[int, ...]  # disturbance start of each run, vehicle time

@@ -74,7 +74,7 @@ class Collector:
         self.system = system
         self._lpos, self._mocap, self._att, self._target = _Stream(), _Stream(), _Stream(), _Stream()
         self._named: dict[str, _Stream] = {}
-        self._texts: list[tuple[int, str]] = []
+        self.texts: list[tuple[int, str]] = []
         self.last_t_us = 0  # the latest vehicle time seen
 
     def feed(self, m) -> None:
@@ -82,7 +82,7 @@ class Collector:
         if kind not in TYPES or m.get_srcSystem() != self.system:
             return
         if kind == "STATUSTEXT":
-            self._texts.append((self.last_t_us, m.text))
+            self.texts.append((self.last_t_us, m.text))
             return
         t = int(m.time_usec) if kind == "ATT_POS_MOCAP" else int(m.time_boot_ms) * 1000
         self.last_t_us = max(self.last_t_us, t)
@@ -114,7 +114,7 @@ class Collector:
             attitude=self._att.series(),
             target=self._target.series(),
             named={k: s for k, st in self._named.items() if (s := st.series()) is not None},
-            texts=tuple(self._texts),
+            texts=tuple(self.texts),
         )
 
 

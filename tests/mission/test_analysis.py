@@ -29,7 +29,7 @@ def synthetic(protocol, mode, runs, pitch_amp_deg, extra_thrust, offset_m):
     pos = np.column_stack([np.where(inside, offset_m, 0.0), np.zeros(t.size), np.full(t.size, -1.0)])
     if not protocol.flight:
         return Record(mode, Series(t, pitch), Series(t, thrust), None, None, starts)
-    return Record(mode, Series(t, pitch), Series(t, thrust), Series(t, pos), (0.0, 0.0, -1.0), starts)
+    return Record(mode, Series(t, pitch), Series(t, thrust), Series(t, pos), Series(t[:1], np.array([[0.0, 0.0, -1.0]])), starts)
 
 
 def test_rig_summary_numbers_and_schema(tmp_path):
@@ -38,7 +38,7 @@ def test_rig_summary_numbers_and_schema(tmp_path):
         "thrust": synthetic(p, "thrust", 2, 5.0, 0.0, 0.0),
         "classic": synthetic(p, "classic", 2, 30.0, 0.12, 0.0),
     }
-    a = analysis.analyse(p, recs, seed=3, limit_deg=30.0)
+    a = analysis.analyse(p, recs, seed=3)  # the dual rig's stops are at 30 deg
     s = a.summary
     assert s["trial"] == "seesaw-inflow" and s["seed"] == 3 and s["fraction_thrust_below_classic"] is None
     assert set(s["modes"]) == {"thrust", "classic"}
@@ -70,7 +70,7 @@ def test_flight_summary_errors():
         "thrust": synthetic(p, "thrust", 3, 2.0, 0.0, 0.05),
         "classic": synthetic(p, "classic", 3, 2.0, 0.0, 0.20),
     }
-    s = analysis.analyse(p, recs, seed=1, limit_deg=None).summary
+    s = analysis.analyse(p, recs, seed=1).summary
     t, c = s["modes"]["thrust"], s["modes"]["classic"]
     assert t["runs_hit_limit"] is None and t["net_thrust_rise_pct"] is None
     assert c["peak_norm_error"] == pytest.approx(1.0) and t["peak_norm_error"] == pytest.approx(0.25)

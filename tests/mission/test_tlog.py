@@ -1,6 +1,5 @@
 """Reading .tlog files into arrays: vehicle time, one system, position source fallback."""
 
-import numpy as np
 import pytest
 
 from mission import tlog
