@@ -101,14 +101,13 @@ def imu_sample(state, params, noise, ring, t_us, q, rates, specific_force):
         v[6 + k] = specific_force[k]
     for k in range(N_CH):
         m = v[k] + state[S_BIAS + k] + params[P_NOISE + k] * noise[row, k]
-        if k == 0 or k == 2:
-            m = _wrap(m)
-        elif k == 1:
+        if k == 1:
             m = min(max(m, -0.5 * math.pi), 0.5 * math.pi)
-        else:
+        elif k > 2:
             m = min(max(m, -params[P_RANGE + k]), params[P_RANGE + k])
         res = params[P_RES + k]
-        v[k] = math.floor(m / res + 0.5) * res
+        m = math.floor(m / res + 0.5) * res
+        v[k] = _wrap(m) if k == 0 or k == 2 else m
     return True
 
 

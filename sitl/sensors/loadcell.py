@@ -7,7 +7,7 @@ through the cell's optional first-order analog filter; the rotor phase integrate
 
 At each conversion (`loadcell_convert`, 320 Hz exact clock) every cell reads
     v = (1 + gain error) clip(F_filtered + vibration, +/-rating) + offset + drift + noise,
-with the vibration evaluated at the conversion instant: the imbalance force U w^2 sin(phase) times
+with the vibration evaluated at the conversion's exact stamp (its phase taken back from the tick): the imbalance force U w^2 sin(phase) times
 the cell's axial coupling, plus a two-per-revolution blade-pass ripple, both through the analog
 filter's gain and phase at their frequencies (a 1 kHz tick cannot carry them, so the filter's
 steady-state response is applied analytically). Sampled at 320 Hz they alias, as on the rig. The
@@ -139,9 +139,11 @@ def loadcell_convert(state, params, noise, ring, t_us, out):
     n = int(state[S_N])
     rating, lsb, code_max, tau = params[P_RATING], params[P_LSB], params[P_CODE_MAX], params[P_TAU]
     taring = state[S_TARE_LEFT] > 0.0
+    late = (t_us - stamp) * 1e-6  # the ADC samples at its stamp, up to a tick before now
     for k in range(n):
         i = S_ROTORS + NR * k
-        w, phase = state[i + R_OMEGA], state[i + R_PHASE]
+        w = state[i + R_OMEGA]
+        phase = state[i + R_PHASE] - w * late
         vib = _through_filter(tau, w, params[P_IMB] * params[P_COUPLING] * w * w, phase)
         vib += _through_filter(tau, 2.0 * w, params[P_BLADE] * state[i + R_THRUST], 2.0 * phase)
         f = state[i + R_FORCE] + vib
