@@ -42,3 +42,306 @@ Contract (for sitl/lockstep.py and the flight stack; see docs/architecture.md "T
 Frames and units: NED world (ground plane z = 0), FRD body, quaternion (w, x, y, z) body -> NED,
 SI units, integer-us time. Rig pitch is the beam angle about body y, positive when the +x end rises.
 """
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+from numba import njit
+
+from flightstack.types import ImuSample, LoadCellSample, MocapSample, PowerSample, Quat, Vec3
+from sitl.config import ConfigError
+from sitl.environment.fan import Fan, fan_step, fan_wind, load_fan_params
+from sitl.environment.noise import take_row
+from sitl.environment.plate import Plate, load_plate_params, plate_step, plate_surface_z
+from sitl.environment.wind import Wind, load_wind_params, wind_step, wind_velocity
+from sitl.physics import layout as L
+from sitl.physics.dynamics import beam_pitch
+from sitl.physics.plant import Plant, plant_tick
+from sitl.physics.quaternion import euler
+from sitl.physics.vehicle import VEHICLE_FILES, load_vehicle
+from sitl.sensors.imu import Imu, imu_sample, load_imu_params
+from sitl.sensors.loadcell import LoadCells, load_loadcell_params, loadcell_convert, loadcell_update
+from sitl.sensors.mocap import Mocap, load_mocap_params, mocap_sample
+from sitl.sensors.power import PowerMonitor, load_power_params, power_sample
+
+TICK_US = 1000
+LOADCELL_FILES = {"beam": "loadcell_beam", "column": "loadcell_column"}
+TARE_SAMPLES = 32  # 100 ms of ADC rounds at 320 Hz, beam held still
+TARE_US = 100_000
+FAN_PLACEMENTS = ("below-rotor0", "below-quad", "crosswind-rotor0")
+QUAD_HOVER_POINT = (0.0, 0.0, -1.0)  # m NED: where "below-quad" aims the fan (chosen: 1 m up)
+# parameter files other than the vehicle's that overrides may address
+OTHER_FILES = ("fan", "plate", "wind", "imu", "mocap", "power", "nau7802", *LOADCELL_FILES.values())
+
+# kernel slots
+K_X, K_P, K_G, K_A, K_B, K_WORK, K_VRS_NOISE, K_VRS_STATE, K_THR, K_CLOCK, K_VEC = range(11)
+# (numba needs each heterogeneous-tuple index as a plain constant, hence one name per slot)
+K_FAN_S, K_FAN_P, K_FAN_N, K_PLATE_S, K_PLATE_P, K_WIND_S, K_WIND_C, K_WIND_N = range(11, 19)
+K_LC_S, K_LC_P, K_LC_N, K_LC_R, K_IMU_S, K_IMU_P, K_IMU_N, K_IMU_R = range(19, 27)
+K_MOC_S, K_MOC_P, K_MOC_N, K_MOC_R, K_POW_S, K_POW_P, K_POW_N, K_POW_R = range(27, 35)
+
+
+@njit(cache=True)
+def world_tick(kernel, throttle, t_us, loadcell_out):
+    """One base tick from t_us: environment, plant, sensors at t_us + 1000. True on a load-cell round."""
+    x, p, g, a, b = kernel[K_X], kernel[K_P], kernel[K_G], kernel[K_A], kernel[K_B]
+    thr, clock, vec = kernel[K_THR], kernel[K_CLOCK], kernel[K_VEC]
+    fan_s, fan_p, fan_n = kernel[K_FAN_S], kernel[K_FAN_P], kernel[K_FAN_N]
+    plate_s, plate_p = kernel[K_PLATE_S], kernel[K_PLATE_P]
+    wind_s, wind_c, wind_n = kernel[K_WIND_S], kernel[K_WIND_C], kernel[K_WIND_N]
+    n = g.shape[0]
+    dt = p[L.P_DT]
+    for i in range(n):
+        thr[i] = min(max(throttle[i], 0.0), 1.0)
+    # environment over this tick, at each hub (positions of the last tick's end)
+    fan_step(fan_s, fan_p, fan_n, t_us, dt)
+    plate_step(plate_s, plate_p, t_us)
+    wind_step(wind_s, wind_c, wind_n)
+    wind_velocity(wind_s, wind_c, vec[0:3])
+    for i in range(n):
+        hub = a[i, L.A_HUB : L.A_HUB + 3]
+        fan_wind(fan_s, fan_p, hub, vec[3:6])
+        for k in range(3):
+            a[i, L.A_AIR + k] = vec[k] + vec[3 + k]
+        a[i, L.A_SURF] = plate_surface_z(plate_s, plate_p, hub)
+    vrs_n, vrs_s = kernel[K_VRS_NOISE], kernel[K_VRS_STATE]
+    plant_tick(x, thr, p, g, a, b, kernel[K_WORK], vrs_n, take_row(vrs_s, vrs_n))
+    t_end = t_us + TICK_US
+    # sensors sample the end-of-tick state
+    lc_s, lc_p = kernel[K_LC_S], kernel[K_LC_P]
+    for i in range(n):
+        loadcell_update(lc_s, lc_p, i, a[i, L.A_THRUST], a[i, L.A_FAXIAL], x[L.X_OMEGA + i], dt)
+    got = loadcell_convert(lc_s, lc_p, kernel[K_LC_N], kernel[K_LC_R], t_end, loadcell_out)
+    q, rates = x[L.X_Q : L.X_Q + 4], x[L.X_RATE : L.X_RATE + 3]
+    imu_sample(kernel[K_IMU_S], kernel[K_IMU_P], kernel[K_IMU_N], kernel[K_IMU_R], t_end, q, rates, b[L.B_ACC : L.B_ACC + 3])
+    mocap_sample(kernel[K_MOC_S], kernel[K_MOC_P], kernel[K_MOC_N], kernel[K_MOC_R], t_end, x[L.X_POS : L.X_POS + 3], q)
+    power_sample(kernel[K_POW_S], kernel[K_POW_P], kernel[K_POW_N], kernel[K_POW_R], t_end, b[L.B_VOLT], b[L.B_CURR])
+    clock[0] = t_end
+    return got
+
+
+@njit(cache=True)
+def run_ticks(kernel, throttle, t_us, n_ticks, loadcell_out):
+    """n_ticks world ticks at constant throttle from t_us (the plant alone)."""
+    for k in range(n_ticks):
+        world_tick(kernel, throttle, t_us + k * TICK_US, loadcell_out)
+
+
+@dataclass(frozen=True, slots=True)
+class Truth:
+    """The world's true state at t_us (for tests, logs and metrics; never fed to the controller)."""
+
+    t_us: int
+    position: Vec3  # m NED (the CoG; a rig's pivot)
+    velocity: Vec3  # m/s NED
+    q: Quat  # body FRD -> NED
+    roll: float  # rad
+    pitch: float  # rad (a rig's beam angle, +x end up)
+    yaw: float  # rad
+    rates: Vec3  # rad/s FRD
+    rotor_speed: tuple[float, ...]  # rad/s
+    rotor_thrust: tuple[float, ...]  # N, positive up
+    bus_voltage: float  # V
+    bus_current: float  # A
+
+
+def _split_overrides(overrides: Mapping[str, object] | None, vehicle_file: str):
+    physics: dict[str, object] = {}
+    other: dict[str, dict[str, object]] = {f: {} for f in OTHER_FILES}
+    for key, value in (overrides or {}).items():
+        head, _, rest = key.partition(".")
+        if head in other and rest:
+            other[head]["adc." + rest.partition(".")[2] if head == "nau7802" else rest] = value
+        else:
+            physics[key] = value  # vehicle, rotor, motor, battery, atmosphere: checked there
+    return physics, other
+
+
+class World:
+    """One vehicle in its environment with its sensors; see the module docstring for the contract."""
+
+    def __init__(
+        self,
+        vehicle: str,
+        seed: int,
+        lock_level: bool = False,
+        loadcell: str = "column",
+        overrides: Mapping[str, object] | None = None,
+    ) -> None:
+        if vehicle not in VEHICLE_FILES:
+            raise ValueError(f"vehicle {vehicle!r}: expected one of {sorted(VEHICLE_FILES)}")
+        if loadcell not in LOADCELL_FILES:
+            raise ValueError(f"loadcell {loadcell!r}: expected one of {sorted(LOADCELL_FILES)}")
+        physics, other = _split_overrides(overrides, VEHICLE_FILES[vehicle])
+        v = load_vehicle(vehicle, lock_level, physics)
+        cell = LOADCELL_FILES[loadcell]
+        lc_over = {**other[cell], **other["nau7802"]}
+        for f in LOADCELL_FILES.values():
+            if f != cell and other[f]:
+                raise ConfigError(f"override {next(iter(other[f]))!r} of {f}: this world uses {cell}")
+        rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(7)]
+        self.vehicle = vehicle
+        self.lock_level = lock_level
+        self.plant = Plant(v, rngs[0])
+        self.fan = Fan(load_fan_params("fan", other["fan"]), rngs[1])
+        self.plate = Plate(load_plate_params("plate", other["plate"]), ground_z=0.0)
+        self.wind = Wind(load_wind_params("wind", other["wind"]), rngs[2], v.params[L.P_DT])
+        self.loadcells = LoadCells(load_loadcell_params(cell, "nau7802", lc_over), [v.moving_mass] * v.n_rotors, rngs[3])
+        self.imu = Imu(load_imu_params("imu", other["imu"]), rngs[4])
+        self.mocap = Mocap(load_mocap_params("mocap", other["mocap"]), rngs[5])
+        self.power = PowerMonitor(load_power_params("power", other["power"]), rngs[6])
+        self._clock = np.zeros(1, dtype=np.int64)
+        pl = self.plant
+        self.kernel = (
+            pl.x, pl.p, pl.g, pl.a, pl.b, pl.work, pl.vrs.noise, pl.vrs_state, pl.throttle, self._clock, np.zeros(6),
+            self.fan.state, self.fan.params, self.fan.noise.noise,
+            self.plate.state, self.plate.params,
+            self.wind.state, self.wind.coef, self.wind.noise.noise,
+            *self._sensor_slots(self.loadcells), *self._sensor_slots(self.imu),
+            *self._sensor_slots(self.mocap), *self._sensor_slots(self.power),
+        )  # fmt: skip
+        self._noise = (self.fan, self.wind, self.loadcells, self.imu, self.mocap, self.power)
+        self._pending: dict[str, list] = {"imu": [], "mocap": [], "power": [], "loadcell": []}
+        self._loadcell = np.zeros(v.n_rotors)
+        if vehicle != "quad":
+            self.plate.place(self._hub0_level(), v.state0[L.X_POS : L.X_POS + 3], (0.0, 1.0, 0.0))
+            self.set_fan_placement("below-rotor0")
+        else:
+            self.set_fan_placement("below-quad")
+        self._tare()
+
+    @staticmethod
+    def _sensor_slots(s):
+        return s.state, s.params, s.noise.noise, s.ring
+
+    @property
+    def n_rotors(self) -> int:
+        return self.plant.vehicle.n_rotors
+
+    @property
+    def t_us(self) -> int:
+        return int(self._clock[0])
+
+    def _hub0_level(self) -> np.ndarray:
+        """Rotor 0's hub position (NED) with the vehicle level at its initial position."""
+        v = self.plant.vehicle
+        return v.state0[L.X_POS : L.X_POS + 3] + v.rotors[0, L.G_X : L.G_X + 3]
+
+    def _tare(self) -> None:
+        """Tare the load cells at rest, the beam held still (as on power-up): the world starts at TARE_US."""
+        p = self.plant.p
+        locked = p[L.P_LOCK]
+        p[L.P_LOCK] = 1.0
+        self.loadcells.start_tare(TARE_SAMPLES)
+        self.advance(TARE_US // TICK_US, np.zeros(self.n_rotors))
+        p[L.P_LOCK] = locked
+        if not self.loadcells.tared:
+            raise RuntimeError("load cells did not finish taring")
+        for name in self._pending:
+            self._pending[name].clear()
+
+    # --- running -------------------------------------------------------------------------------
+
+    def advance(self, n_ticks: int, throttle) -> None:
+        """Run the plant alone for n_ticks base ticks at a constant throttle (one per rotor, 0..1)."""
+        thr = np.asarray(throttle, dtype=np.float64)
+        if thr.shape != (self.n_rotors,) or not np.all(np.isfinite(thr)):
+            raise ValueError(f"throttle must be {self.n_rotors} finite values, got {throttle!r}")
+        left = int(n_ticks)
+        while left > 0:
+            k = min(left, 1000)
+            run_ticks(self.kernel, thr, self.t_us, k, self._loadcell)
+            self.sync()
+            left -= k
+
+    def sync(self) -> None:
+        """Refill every noise block and collect the samples that became visible (call once per frame)."""
+        self.plant.vrs.refill(self.plant.vrs_state)
+        for model in self._noise:
+            model.refill()
+        now = self.t_us
+        self._pending["imu"] += self.imu.poll(now)
+        self._pending["mocap"] += self.mocap.poll(now)
+        self._pending["power"] += self.power.poll(now)
+        self._pending["loadcell"] += self.loadcells.poll(now)
+
+    def _take(self, name: str) -> list:
+        self.sync()
+        out, self._pending[name] = self._pending[name], []
+        return out
+
+    def poll_imu(self) -> list[ImuSample]:
+        return self._take("imu")
+
+    def poll_mocap(self) -> list[MocapSample]:
+        return self._take("mocap")
+
+    def poll_power(self) -> list[PowerSample]:
+        return self._take("power")
+
+    def poll_loadcell(self) -> list[LoadCellSample]:
+        return self._take("loadcell")
+
+    def truth(self) -> Truth:
+        x, a, b = self.plant.x, self.plant.a, self.plant.b
+        roll, pitch, yaw = euler(x, L.X_Q)
+        if self.vehicle != "quad":
+            pitch = beam_pitch(x)
+        n = self.n_rotors
+        return Truth(
+            t_us=self.t_us,
+            position=tuple(float(v) for v in x[L.X_POS : L.X_POS + 3]),
+            velocity=tuple(float(v) for v in x[L.X_VEL : L.X_VEL + 3]),
+            q=tuple(float(v) for v in x[L.X_Q : L.X_Q + 4]),
+            roll=float(roll),
+            pitch=float(pitch),
+            yaw=float(yaw),
+            rates=tuple(float(v) for v in x[L.X_RATE : L.X_RATE + 3]),
+            rotor_speed=tuple(float(v) for v in x[L.X_OMEGA : L.X_OMEGA + n]),
+            rotor_thrust=tuple(float(v) for v in a[:, L.A_THRUST]),
+            bus_voltage=float(b[L.B_VOLT]),
+            bus_current=float(b[L.B_CURR]),
+        )
+
+    # --- environment knobs ---------------------------------------------------------------------
+
+    def set_fan_throttle(self, pct: float) -> None:
+        self.fan.set_throttle(float(pct))
+
+    def start_fan_schedule(self) -> None:
+        self.fan.start_schedule(self.t_us)
+
+    @property
+    def fan_schedule_duration_us(self) -> int:
+        return self.fan.schedule_duration_us
+
+    def set_fan_placement(self, name: str) -> None:
+        """Aim the fan: up under rotor 0 (rigs) or the quad's hover point, or level at rotor 0
+        from beyond the +x end of the beam (the paper's crosswind, 50 cm in front)."""
+        if name not in FAN_PLACEMENTS:
+            raise ValueError(f"fan placement {name!r}: expected one of {FAN_PLACEMENTS}")
+        if name == "below-quad":
+            self.fan.place_upward_below(np.array(QUAD_HOVER_POINT))
+        elif name == "below-rotor0":
+            self.fan.place_upward_below(self._hub0_level())
+        else:
+            if self.vehicle == "quad":
+                raise ValueError("crosswind-rotor0 is a rig placement")
+            self.fan.place_crosswind(self._hub0_level(), (-1.0, 0.0, 0.0))
+        self.fan_placement = name
+
+    def start_plate_cycle(self, repetitions: int | None = None) -> None:
+        if self.vehicle == "quad":
+            raise ValueError("the ground-effect plate belongs to the rig experiments")
+        self.plate.start(self.t_us, repetitions)
+
+    @property
+    def plate_sequence_duration_us(self) -> int:
+        return self.plate.sequence_duration_us
+
+    def set_wind(self, speed: float, dir_deg: float, turbulence: float) -> None:
+        self.wind.set(speed, dir_deg, turbulence)

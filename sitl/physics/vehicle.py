@@ -47,6 +47,7 @@ ROTOR = {
     "flapping.gain": Spec("rad", min=0.0),
     "flapping.hinge_offset": Spec("m", min=0.0),
     "flapping.max_angle": Spec("rad", min=0.0, max=0.5),
+    "load_cell.moving_mass": Spec("kg", min=0.0),
 }
 QUAD = {
     "body.mass": Spec("kg", positive=True),
@@ -92,6 +93,7 @@ class Vehicle:
     params: np.ndarray  # float64[NP]
     rotors: np.ndarray  # float64[n, NG]
     state0: np.ndarray  # float64[NX], at rest (quad on the ground, rig level)
+    moving_mass: float  # kg each load cell carries (motor, propeller, mount)
 
     @property
     def n_rotors(self) -> int:
@@ -184,7 +186,7 @@ def load_vehicle(name: str, lock_level: bool = False, overrides: Mapping[str, ob
         g[:, L.G_X + 2] = z_r - c["rotor_assembly.hub_above_beam"]
         g[:, L.G_SPIN] = _spins(c["rotors.spin"], vfile)
         x0[L.X_POS : L.X_POS + 3] = c["pivot.position"]
-    return Vehicle(name, p, g, x0)
+    return Vehicle(name, p, g, x0, rot["load_cell.moving_mass"])
 
 
 def _spins(spin: np.ndarray, where: str) -> np.ndarray:
