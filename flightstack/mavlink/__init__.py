@@ -1,0 +1,1 @@
+"""The MAVLink 2 endpoint of the vehicle: links, signing, parameters, commands, missions, telemetry."""

@@ -1,0 +1,270 @@
+"""The vehicle's MAVLink endpoint: reads every link, dispatches each message, sends telemetry.
+
+Identity: system 1, component 1, an ArduPilot copter. Every field from the wire is untrusted:
+messages for another system or component, from ourselves, of unknown type or with bad values are
+ignored or refused and change nothing; a handler that still fails on malformed input is counted
+and reported, never allowed to stop the vehicle. Time stamps sent are simulated time (`t_us`).
+
+In-process sources (the simulated Optitrack) use `inject`: their message is packed and parsed
+like any other, so a real mocap bridge on a link takes exactly the same path.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable, Iterable
+
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from flightstack.commander.commander import CommandRefused, Commander
+from flightstack.commander.modes import Mode, mode_from_number
+from flightstack.logging.tlog import TlogWriter
+from flightstack.mavlink.commands import CommandHandler
+from flightstack.mavlink.links import COMPONENT_ID, SYSTEM_ID, Link
+from flightstack.mavlink.missions import MissionProtocol
+from flightstack.mavlink.mocap import MocapInput
+from flightstack.mavlink.params import ParamProtocol
+from flightstack.mavlink.streams import Streams
+from flightstack.mavlink.telemetry import RotorTelemetry, TelemetryBuilder
+from flightstack.params import ParamTable
+
+MOCAP_COMPONENT = mav.MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY  # the in-process Optitrack's component id
+FTP_NAK, FTP_ERR_UNKNOWN_COMMAND = 129, 7
+TEXT_REPEAT_US = 1_000_000  # the same STATUSTEXT at most once a second (streamed refusals)
+
+# SET_POSITION_TARGET_* type_mask bits
+_POS_IGNORE = 0b111
+_VEL_IGNORE = 0b111000
+_YAW_IGNORE = 1 << 10
+
+
+class Endpoint:
+    def __init__(self, urls: Iterable[str], commander: Commander, fc, params: ParamTable,
+                 rotors: Callable[[], RotorTelemetry], signing_key: bytes | None = None,
+                 tlog: TlogWriter | None = None) -> None:
+        self.links = [Link(u, i) for i, u in enumerate(urls)]
+        if signing_key is not None:
+            shared: dict = {}
+            for link in self.links:
+                link.enable_signing(signing_key, shared)
+        self.cmd = commander
+        self.fc = fc
+        self.tlog = tlog
+        self.t_us = 0
+        self.handler_errors = 0
+        self.streams = Streams()
+        self.builder = TelemetryBuilder(fc, commander, rotors)
+        self.params = ParamProtocol(params, self.say)
+        self.commands = CommandHandler(commander, self.streams, self.builder, self.say)
+        self.missions = MissionProtocol(commander, self.say)
+        self.mocap = MocapInput()
+        self._internal_out = mav.MAVLink(None, srcSystem=SYSTEM_ID, srcComponent=MOCAP_COMPONENT)
+        self._internal_in = mav.MAVLink(None)
+        self._log_mav = mav.MAVLink(None, srcSystem=SYSTEM_ID, srcComponent=COMPONENT_ID)
+        self._texts: list[tuple[int, str]] = []
+        self._last_text: dict[str, int] = {}
+        self._last_home = None
+        self._last_item = None
+        self._handlers: dict[str, Callable] = {
+            "HEARTBEAT": self._heartbeat,
+            "PARAM_REQUEST_LIST": lambda m, r: self.params.request_list(r),
+            "PARAM_REQUEST_READ": lambda m, r: self.params.request_read(m, r),
+            "PARAM_SET": lambda m, r: self.params.set(m, r),
+            "COMMAND_LONG": lambda m, r: self.commands.handle(m, r, self.t_us),
+            "COMMAND_INT": lambda m, r: self.commands.handle(m, r, self.t_us),
+            "SET_MODE": self._set_mode,
+            "MISSION_REQUEST_LIST": lambda m, r: self.missions.request_list(m, r),
+            "MISSION_REQUEST_INT": lambda m, r: self.missions.request_item(m, r, as_int=True),
+            "MISSION_REQUEST": lambda m, r: self.missions.request_item(m, r, as_int=False),
+            "MISSION_COUNT": lambda m, r: self.missions.count(m, r),
+            "MISSION_ITEM_INT": lambda m, r: self.missions.item(m, r, is_int=True),
+            "MISSION_ITEM": lambda m, r: self.missions.item(m, r, is_int=False),
+            "MISSION_CLEAR_ALL": lambda m, r: self.missions.clear_all(m, r),
+            "MISSION_SET_CURRENT": self._mission_set_current,
+            "REQUEST_DATA_STREAM": self._request_data_stream,
+            "TIMESYNC": self._timesync,
+            "FILE_TRANSFER_PROTOCOL": self._ftp,
+            "ATT_POS_MOCAP": self._mocap,
+            "VISION_POSITION_ESTIMATE": self._mocap,
+            "SET_POSITION_TARGET_LOCAL_NED": self._position_target_local,
+            "SET_POSITION_TARGET_GLOBAL_INT": self._position_target_global,
+        }
+
+    # -- input -----------------------------------------------------------------------------------
+    def poll(self, t_us: int) -> None:
+        """Handle everything that arrived on every link."""
+        self.t_us = t_us
+        for link in self.links:
+            for msg in link.receive():
+                self._log(msg.get_msgbuf())
+                self.handle(msg, link)
+
+    def inject(self, msg) -> None:
+        """An in-process component's message, taken through the same parse and dispatch as the wire."""
+        buf = msg.pack(self._internal_out)
+        self._internal_out.seq = (self._internal_out.seq + 1) % 256
+        for parsed in self._internal_in.parse_buffer(buf) or ():
+            self._log(buf)
+            self.handle(parsed, None)
+
+    def handle(self, msg, link: Link | None) -> None:
+        if msg.get_srcSystem() == SYSTEM_ID and msg.get_srcComponent() == COMPONENT_ID:
+            return  # our own packets, echoed back by a loop in the network
+        handler = self._handlers.get(msg.get_type())
+        if handler is None or not self._addressed_to_us(msg):
+            return
+        try:
+            handler(msg, self._reply_to(link))
+        except (ValueError, TypeError, OverflowError, ArithmeticError, IndexError, KeyError) as e:
+            self.handler_errors += 1
+            print(f"mavlink: {msg.get_type()} from {msg.get_srcSystem()}/{msg.get_srcComponent()} "
+                  f"ignored: {type(e).__name__}: {e}", file=sys.stderr)
+
+    @staticmethod
+    def _addressed_to_us(msg) -> bool:
+        fields = msg.get_fieldnames()
+        if "target_system" in fields and msg.target_system not in (0, SYSTEM_ID):
+            return False
+        if "target_component" in fields and msg.target_component not in (0, COMPONENT_ID):
+            return False
+        return True
+
+    def _reply_to(self, link: Link | None) -> Callable:
+        targets = [link] if link is not None else self.links
+        return lambda m: self._send(m, targets)
+
+    # -- output ----------------------------------------------------------------------------------
+    def broadcast(self, msg) -> None:
+        self._send(msg, self.links)
+
+    def _send(self, msg, links: list[Link]) -> None:
+        buf = None
+        for link in links:
+            sent = link.send(msg)
+            buf = buf or sent
+        self._log(buf if buf is not None else msg.pack(self._log_mav))
+
+    def _log(self, buf: bytes) -> None:
+        if self.tlog is not None:
+            self.tlog.add(self.t_us, bytes(buf))
+
+    def say(self, severity: int, text: str) -> None:
+        """Queue a STATUSTEXT; the same text is sent at most once a second."""
+        last = self._last_text.get(text)
+        if last is not None and self.t_us - last < TEXT_REPEAT_US:
+            return
+        self._last_text[text] = self.t_us
+        self._texts.append((severity, text))
+
+    def send_telemetry(self, t_us: int) -> None:
+        """Events first (texts, mission progress, parameter changes), then the streams that are due."""
+        self.t_us = t_us
+        for severity, text in self.cmd.texts:
+            self.say(severity, text)
+        self.cmd.texts.clear()
+        for severity, text in self._texts:
+            self.broadcast(mav.MAVLink_statustext_message(severity, text.encode("utf-8")[:50]))
+        self._texts.clear()
+        for seq in self.cmd.reached:
+            self.broadcast(mav.MAVLink_mission_item_reached_message(seq))
+        self.cmd.reached.clear()
+        if self.cmd.current_item != self._last_item:
+            self._last_item = self.cmd.current_item
+            self.broadcast(self.builder.mission_current(t_us))
+        if self.cmd.home != self._last_home:
+            self._last_home = self.cmd.home
+            self.broadcast(self.builder.home_position(t_us))
+        self.params.pump(self.broadcast)
+        for name in self.streams.due(t_us):
+            for m in self.builder.build(name, t_us):
+                self.broadcast(m)
+        if self.tlog is not None:
+            self.tlog.flush()
+
+    def close(self) -> None:
+        for link in self.links:
+            link.close()
+        if self.tlog is not None:
+            self.tlog.close()
+
+    # -- handlers --------------------------------------------------------------------------------
+    def _heartbeat(self, msg, reply) -> None:
+        if msg.type == mav.MAV_TYPE_GCS:
+            self.cmd.on_gcs_heartbeat(self.t_us)
+
+    def _set_mode(self, msg, reply) -> None:
+        mode = mode_from_number(msg.custom_mode) if msg.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED else None
+        result = mav.MAV_RESULT_DENIED
+        if mode is None:
+            self.say(4, f"set mode: {msg.custom_mode} is not an ArduCopter mode of this vehicle")
+        else:
+            try:
+                self.cmd.set_mode(mode)
+                result = mav.MAV_RESULT_ACCEPTED
+            except CommandRefused as e:
+                self.say(4, e.reason)
+        # ArduPilot acknowledges SET_MODE with the message id as the command id
+        reply(mav.MAVLink_command_ack_message(mav.MAVLINK_MSG_ID_SET_MODE, result, 0, 0,
+                                              msg.get_srcSystem(), msg.get_srcComponent()))
+
+    def _mission_set_current(self, msg, reply) -> None:
+        try:
+            self.cmd.set_current_item(msg.seq)
+        except CommandRefused as e:
+            self.say(4, e.reason)
+
+    def _request_data_stream(self, msg, reply) -> None:
+        self.streams.set_group_rate(msg.req_stream_id, msg.req_message_rate, bool(msg.start_stop), self.t_us)
+
+    def _timesync(self, msg, reply) -> None:
+        if msg.tc1 == 0:  # a request: answer with our (simulated) time in ns
+            reply(mav.MAVLink_timesync_message(self.t_us * 1000, msg.ts1))
+
+    def _ftp(self, msg, reply) -> None:
+        """No MAVLink FTP here: NAK every request so MAVProxy falls back to the parameter protocol."""
+        p = bytes(msg.payload)
+        seq = (int.from_bytes(p[0:2], "little") + 1) % 65536
+        payload = list(seq.to_bytes(2, "little")) + [p[2], FTP_NAK, 1, p[3], 0, 0, 0, 0, 0, 0, FTP_ERR_UNKNOWN_COMMAND]
+        reply(mav.MAVLink_file_transfer_protocol_message(
+            0, msg.get_srcSystem(), msg.get_srcComponent(), payload + [0] * (251 - len(payload))
+        ))
+
+    def _mocap(self, msg, reply) -> None:
+        sample = self.mocap.decode(msg, self.t_us)
+        if sample is not None:
+            self.fc.on_mocap(sample)
+            self.cmd.on_mocap(self.t_us)
+
+    def _position_target_local(self, msg, reply) -> None:
+        if msg.coordinate_frame not in (mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_LOCAL_OFFSET_NED):
+            self.say(4, f"set-point frame {msg.coordinate_frame} not supported (LOCAL_NED, LOCAL_OFFSET_NED)")
+            return
+        offset = self.fc.state.position if msg.coordinate_frame == mav.MAV_FRAME_LOCAL_OFFSET_NED else (0.0, 0.0, 0.0)
+        self._guided(msg, lambda: (msg.x + offset[0], msg.y + offset[1], msg.z + offset[2]))
+
+    def _position_target_global(self, msg, reply) -> None:
+        if msg.coordinate_frame not in (mav.MAV_FRAME_GLOBAL_INT, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
+            self.say(4, f"set-point frame {msg.coordinate_frame} not supported (GLOBAL_INT, GLOBAL_RELATIVE_ALT_INT)")
+            return
+
+        def target():
+            lat, lon = msg.lat_int / 1e7, msg.lon_int / 1e7
+            if not (abs(lat) <= 90.0 and abs(lon) <= 180.0):
+                raise CommandRefused("set-point latitude/longitude out of range")
+            north, east = self.cmd.origin.to_ned_xy(lat, lon)
+            base = self.cmd.home[2] if msg.coordinate_frame == mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT else self.cmd.origin.alt_m
+            return (north, east, base - msg.alt)
+
+        self._guided(msg, target)
+
+    def _guided(self, msg, target: Callable) -> None:
+        yaw = None if msg.type_mask & _YAW_IGNORE else msg.yaw
+        try:
+            if self.cmd.mode is not Mode.GUIDED:
+                raise CommandRefused("set-point needs GUIDED")
+            if (msg.type_mask & _POS_IGNORE) != _POS_IGNORE:
+                self.cmd.goto(target(), yaw)
+            elif (msg.type_mask & _VEL_IGNORE) != _VEL_IGNORE:
+                self.cmd.fly_velocity((msg.vx, msg.vy, msg.vz), yaw)
+        except CommandRefused as e:
+            self.say(4, e.reason)

@@ -1,0 +1,63 @@
+"""The vehicle's MAVLink links: any pymavlink connection string, MAVLink 2, optionally signed.
+
+pymavlink picks its wire protocol from the MAVLINK20 environment variable when a connection is
+made, so it is set here before the first one: the vehicle speaks MAVLink 2 only.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ["MAVLINK20"] = "1"
+
+from pymavlink import mavutil  # noqa: E402  (after MAVLINK20, which pymavlink reads)
+
+from flightstack.mavlink.signing import allow_unsigned, make_checker  # noqa: E402
+
+SYSTEM_ID = 1
+COMPONENT_ID = 1  # MAV_COMP_ID_AUTOPILOT1: MAVSDK and QGC only talk to an autopilot on 1
+
+
+class Link:
+    def __init__(self, url: str, link_id: int) -> None:
+        self.url = url
+        self.link_id = link_id
+        try:
+            self.conn = mavutil.mavlink_connection(
+                url, source_system=SYSTEM_ID, source_component=COMPONENT_ID, dialect="ardupilotmega"
+            )
+        except Exception as e:  # pymavlink raises bare exceptions for bad URLs and busy ports
+            raise ValueError(f"--mavlink {url}: cannot open ({e})") from None
+        self.conn.mav.robust_parsing = True
+
+    def enable_signing(self, key: bytes, stream_timestamps: dict) -> None:
+        self.conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=allow_unsigned, link_id=self.link_id)
+        # bind our replay-safe check in place of pymavlink's (see signing.py)
+        self.conn.mav.check_signature = make_checker(stream_timestamps).__get__(self.conn.mav)
+
+    def receive(self) -> list:
+        """Every message waiting on this link (parsed; bad data dropped)."""
+        out = []
+        while True:
+            try:
+                msg = self.conn.recv_msg()
+            except (OSError, ValueError):  # a peer went away, or a datagram pymavlink cannot frame
+                break
+            if msg is None:
+                break
+            if msg.get_type() != "BAD_DATA":
+                out.append(msg)
+        return out
+
+    def send(self, msg) -> bytes:
+        """Pack and send; returns the packet as sent (for the tlog)."""
+        buf = msg.pack(self.conn.mav)
+        self.conn.mav.seq = (self.conn.mav.seq + 1) % 256
+        try:
+            self.conn.write(buf)
+        except OSError:
+            pass  # nobody listening on a udpout/tcp peer yet: telemetry is fire-and-forget
+        return buf
+
+    def close(self) -> None:
+        self.conn.close()

@@ -1,0 +1,206 @@
+"""Telemetry messages built from the flight stack's own estimate (never the simulator's truth).
+
+Per-rotor telemetry goes out as NAMED_VALUE_FLOAT, one message per rotor and signal:
+`THR<i>` measured (filtered load-cell) thrust in N, `TGT<i>` thrust target in N, `MOT<i>` motor
+command 0..1. NAMED_VALUE_FLOAT is what MAVProxy's `graph NAMED_VALUE_FLOAT[THR0].value` and
+QGroundControl's MAVLink Inspector plot per name, and any pymavlink script reads; its stream rate
+is set like any other with SET_MESSAGE_INTERVAL(251).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from flightstack import __version__
+from flightstack.commander.commander import Commander
+from flightstack.commander.modes import RIG_VEHICLES
+from flightstack.types import PowerSample
+
+_S = mav  # short alias for the many enum constants below
+SENSORS_PRESENT = (
+    _S.MAV_SYS_STATUS_SENSOR_3D_GYRO | _S.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | _S.MAV_SYS_STATUS_SENSOR_VISION_POSITION | _S.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+    | _S.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION | _S.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+    | _S.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | _S.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+    | _S.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | _S.MAV_SYS_STATUS_SENSOR_BATTERY
+    | _S.MAV_SYS_STATUS_SENSOR_PROPULSION | _S.MAV_SYS_STATUS_PREARM_CHECK
+)
+CAPABILITIES = (
+    _S.MAV_PROTOCOL_CAPABILITY_MISSION_INT | _S.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | _S.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT | _S.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | _S.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+    | _S.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+    | _S.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+)
+
+
+@dataclass(frozen=True, slots=True)
+class RotorTelemetry:
+    measured: tuple[float, ...]  # N
+    target: tuple[float, ...]  # N
+    command: tuple[float, ...]  # 0..1
+
+
+def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of the ZYX (yaw, pitch, roll) rotation body -> NED."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+
+
+def _i16(v: float) -> int:
+    return int(max(-32767, min(32767, round(v))))
+
+
+class TelemetryBuilder:
+    """Builds each telemetry message by name from the controller, commander and power readings."""
+
+    def __init__(self, fc, commander: Commander, rotors: Callable[[], RotorTelemetry]) -> None:
+        self.fc = fc
+        self.cmd = commander
+        self.rotors = rotors
+        self.power: PowerSample | None = None
+        self._builders = {
+            "HEARTBEAT": self.heartbeat, "SYS_STATUS": self.sys_status, "BATTERY_STATUS": self.battery_status,
+            "EXTENDED_SYS_STATE": self.extended_sys_state, "ATTITUDE": self.attitude,
+            "ATTITUDE_QUATERNION": self.attitude_quaternion, "LOCAL_POSITION_NED": self.local_position_ned,
+            "GLOBAL_POSITION_INT": self.global_position_int, "VFR_HUD": self.vfr_hud,
+            "MISSION_CURRENT": self.mission_current, "POSITION_TARGET_LOCAL_NED": self.position_target,
+            "HOME_POSITION": self.home_position, "AUTOPILOT_VERSION": self.autopilot_version,
+            "NAMED_VALUE_FLOAT": self.rotor_values,
+        }
+
+    def can_build(self, name: str) -> bool:
+        return name in self._builders
+
+    def build(self, name: str, t_us: int) -> list:
+        """The message(s) for `name` now (a list: per-rotor telemetry is several messages)."""
+        out = self._builders[name](t_us)
+        return out if isinstance(out, list) else [out]
+
+    # -- messages ----------------------------------------------------------------------------------
+    def heartbeat(self, t_us: int):
+        armed = self.fc.armed
+        base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+        status = mav.MAV_STATE_ACTIVE if armed else mav.MAV_STATE_STANDBY
+        return mav.MAVLink_heartbeat_message(
+            # the rigs identify as copters too: that is the identity every client can fly
+            mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, base, int(self.cmd.mode), status, 3
+        )
+
+    def sys_status(self, t_us: int):
+        health = SENSORS_PRESENT
+        if not self.cmd.mocap_fresh() and self.cmd.vehicle not in RIG_VEHICLES:
+            health &= ~mav.MAV_SYS_STATUS_SENSOR_VISION_POSITION
+        if not all(self.cmd.loadcells_ok):
+            health &= ~mav.MAV_SYS_STATUS_SENSOR_PROPULSION
+        if self.cmd.prearm_problem() is not None:
+            health &= ~mav.MAV_SYS_STATUS_PREARM_CHECK
+        if self.power is None:
+            health &= ~mav.MAV_SYS_STATUS_SENSOR_BATTERY
+        mv, ca = self._power_units()
+        return mav.MAVLink_sys_status_message(
+            SENSORS_PRESENT, SENSORS_PRESENT, health, 0, mv, ca, -1, 0, 0, 0, 0, 0, 0
+        )
+
+    def _power_units(self) -> tuple[int, int]:
+        if self.power is None:
+            return 65535, -1
+        mv = int(min(65534, max(0, round(self.power.voltage * 1000))))
+        return mv, _i16(self.power.current * 100)
+
+    def battery_status(self, t_us: int):
+        mv, ca = self._power_units()
+        cells = [mv] + [65535] * 9
+        return mav.MAVLink_battery_status_message(
+            0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LIPO, 32767, cells, ca, -1, -1, -1
+        )
+
+    def extended_sys_state(self, t_us: int):
+        return mav.MAVLink_extended_sys_state_message(mav.MAV_VTOL_STATE_UNDEFINED, self.landed_state())
+
+    def landed_state(self) -> int:
+        if not self.fc.armed or self.cmd.on_ground() and not self.cmd.taking_off:
+            return mav.MAV_LANDED_STATE_ON_GROUND
+        if self.cmd.taking_off:
+            return mav.MAV_LANDED_STATE_TAKEOFF
+        if self.cmd.landing():
+            return mav.MAV_LANDED_STATE_LANDING
+        return mav.MAV_LANDED_STATE_IN_AIR
+
+    def attitude(self, t_us: int):
+        s = self.fc.state
+        return mav.MAVLink_attitude_message(t_us // 1000, s.roll, s.pitch, s.yaw, *s.rates)
+
+    def attitude_quaternion(self, t_us: int):
+        s = self.fc.state
+        return mav.MAVLink_attitude_quaternion_message(
+            t_us // 1000, *euler_to_quat(s.roll, s.pitch, s.yaw), *s.rates, [0.0, 0.0, 0.0, 0.0]
+        )
+
+    def local_position_ned(self, t_us: int):
+        s = self.fc.state
+        return mav.MAVLink_local_position_ned_message(t_us // 1000, *s.position, *s.velocity)
+
+    def global_position_int(self, t_us: int):
+        s = self.fc.state
+        lat, lon, alt = self.cmd.origin.to_global(s.position)
+        rel = self.cmd.home[2] - s.position[2]
+        vx, vy, vz = (_i16(v * 100) for v in s.velocity)
+        hdg = int(round(math.degrees(s.yaw) * 100)) % 36000
+        return mav.MAVLink_global_position_int_message(
+            t_us // 1000, int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
+            int(round(rel * 1000)), vx, vy, vz, hdg
+        )
+
+    def vfr_hud(self, t_us: int):
+        s = self.fc.state
+        ground = math.hypot(s.velocity[0], s.velocity[1])
+        _, _, alt = self.cmd.origin.to_global(s.position)
+        cmd = self.rotors().command
+        throttle = int(round(100 * sum(cmd) / len(cmd))) if cmd else 0
+        heading = int(round(math.degrees(s.yaw))) % 360
+        return mav.MAVLink_vfr_hud_message(ground, ground, heading, throttle, alt, -s.velocity[2])
+
+    def mission_current(self, t_us: int):
+        total = max(0, len(self.cmd.mission) - 1)
+        return mav.MAVLink_mission_current_message(self.cmd.current_item, total)
+
+    def position_target(self, t_us: int):
+        sp = self.cmd.setpoint
+        ignore_accel = (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
+                        | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
+        if sp is None:
+            return []
+        return mav.MAVLink_position_target_local_ned_message(
+            t_us // 1000, mav.MAV_FRAME_LOCAL_NED, ignore_accel, *sp.position, *sp.velocity, 0.0, 0.0, 0.0, sp.yaw, 0.0
+        )
+
+    def home_position(self, t_us: int):
+        home = self.cmd.home
+        lat, lon, alt = self.cmd.origin.to_global(home)
+        return mav.MAVLink_home_position_message(
+            int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)), *home,
+            [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, t_us
+        )
+
+    def autopilot_version(self, t_us: int):
+        major, minor, patch = (int(p) for p in __version__.split(".")[:3])
+        sw = (major << 24) | (minor << 16) | (patch << 8) | mav.FIRMWARE_VERSION_TYPE_DEV
+        return mav.MAVLink_autopilot_version_message(CAPABILITIES, sw, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0)
+
+    def rotor_values(self, t_us: int) -> list:
+        r = self.rotors()
+        ms = t_us // 1000
+        out = []
+        for prefix, values in (("THR", r.measured), ("TGT", r.target), ("MOT", r.command)):
+            out.extend(
+                mav.MAVLink_named_value_float_message(ms, f"{prefix}{i}".encode(), float(v)) for i, v in enumerate(values)
+            )
+        return out
