@@ -43,7 +43,7 @@ F_A, F_L, F_C = 0, 4, 7  # offsets inside a second-order filter block
 
 S_CURSOR, S_U, S_V, S_W = 0, 1, 2, 4  # state: noise cursor, u (1), v (2), w (2)
 N_STATE = 6
-NOISE_COLS = 3
+NOISE_COLS = 5  # u (1), v (2), w (2)
 
 
 def load_wind_params(name: str = "wind", overrides: dict | None = None) -> dict[str, float]:
