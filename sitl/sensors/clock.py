@@ -22,9 +22,10 @@ STAMP = 0  # ring columns common to every sensor
 VISIBLE = 1
 
 # state header common to every sensor: noise cursor (see sitl.environment.noise), index of the
-# next sample, rows written to the ring
-H_CURSOR, H_K, H_COUNT = 0, 1, 2
-N_HEADER = 3
+# next sample, rows written to the ring, stamp of the next sample (us; kept so that a tick with
+# nothing due costs one comparison)
+H_CURSOR, H_K, H_COUNT, H_NEXT = 0, 1, 2, 3
+N_HEADER = 4
 
 MAX_RATE_HZ = 1000.0  # one sample per 1 ms base tick at most
 
@@ -37,17 +38,19 @@ def check_rate(file: str, key: str, rate_hz: float) -> float:
 
 
 @njit(cache=True)
-def due_stamp(state, k_index, rate_hz, t_us):
-    """Stamp (us) of the next sample if it is due at tick `t_us`, else -1; advances the index.
+def due_stamp(state, rate_hz, t_us):
+    """Stamp (us) of the next sample if it is due at tick `t_us`, else -1; advances the clock.
 
-    `state[k_index]` holds the next sample index k (in place). One sample per call: the rates
-    served here (<= 1 kHz, checked at load) never owe two samples in one 1 ms tick.
+    `state[H_K]` holds the next sample index k and `state[H_NEXT]` its stamp (in place; a fresh
+    state of zeros is sample 0 at 0 us). One sample per call: the rates served here (<= 1 kHz,
+    checked at load) never owe two samples in one 1 ms tick.
     """
-    k = np.int64(state[k_index])
-    t_k = (k * np.int64(1_000_000)) // np.int64(rate_hz)
-    if t_us < t_k:
+    if t_us < state[H_NEXT]:
         return np.int64(-1)
-    state[k_index] = k + 1
+    t_k = np.int64(state[H_NEXT])
+    k = np.int64(state[H_K]) + 1
+    state[H_K] = k
+    state[H_NEXT] = (k * np.int64(1_000_000)) // np.int64(rate_hz)
     return t_k
 
 

@@ -18,7 +18,7 @@ from numba import njit
 from flightstack.types import ImuSample
 from sitl.config import Spec, load_config
 from sitl.environment.noise import take_row
-from sitl.sensors.clock import H_COUNT, H_K, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
+from sitl.sensors.clock import H_COUNT, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
 
 SCHEMA = {
     "imu.rate": Spec("Hz", positive=True),
@@ -84,7 +84,7 @@ def imu_sample(state, params, noise, ring, t_us, q, rates, specific_force):
     specific_force  (3,) specific force in body FRD, m/s^2 (at rest about (0, 0, -g))
     Consumes one noise row (9 normals) per sample.
     """
-    stamp = due_stamp(state, H_K, params[P_RATE], t_us)
+    stamp = due_stamp(state, params[P_RATE], t_us)
     if stamp < 0:
         return False
     row = take_row(state, noise)

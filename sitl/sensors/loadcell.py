@@ -29,7 +29,7 @@ from numba import njit
 
 from flightstack.types import LoadCellSample
 from sitl.config import Spec, load_config
-from sitl.sensors.clock import H_COUNT, H_K, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
+from sitl.sensors.clock import H_COUNT, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
 from sitl.environment.noise import take_row
 
 MAX_ROTORS = 4
@@ -129,7 +129,7 @@ def loadcell_convert(state, params, noise, ring, t_us, out):
 
     Consumes one noise row per conversion. `out` needs state[S_N] elements.
     """
-    stamp = due_stamp(state, H_K, params[P_RATE], t_us)
+    stamp = due_stamp(state, params[P_RATE], t_us)
     if stamp < 0:
         return False
     row = take_row(state, noise)

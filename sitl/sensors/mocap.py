@@ -17,7 +17,7 @@ from numba import njit
 from flightstack.types import MocapSample
 from sitl.config import Spec, load_config
 from sitl.environment.noise import normal_to_uniform, take_row
-from sitl.sensors.clock import H_COUNT, H_K, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
+from sitl.sensors.clock import H_COUNT, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
 
 SCHEMA = {
     "mocap.rate": Spec("Hz", positive=True),
@@ -54,7 +54,7 @@ def mocap_sample(state, params, noise, ring, t_us, position, q):
 
     position (3,) NED, m; q (4,) w, x, y, z body FRD -> NED. Consumes one noise row per frame.
     """
-    stamp = due_stamp(state, H_K, params[P_RATE], t_us)
+    stamp = due_stamp(state, params[P_RATE], t_us)
     if stamp < 0:
         return False
     row = take_row(state, noise)

@@ -16,7 +16,7 @@ from numba import njit
 from flightstack.types import PowerSample
 from sitl.config import Spec, load_config
 from sitl.environment.noise import take_row
-from sitl.sensors.clock import H_COUNT, H_K, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
+from sitl.sensors.clock import H_COUNT, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
 
 SCHEMA = {
     "ina226.rate": Spec("Hz", positive=True),
@@ -63,7 +63,7 @@ def power_sample(state, params, noise, ring, t_us, voltage, current):
 
     Consumes one noise row (2 normals) per reading.
     """
-    stamp = due_stamp(state, H_K, params[P_RATE], t_us)
+    stamp = due_stamp(state, params[P_RATE], t_us)
     if stamp < 0:
         return False
     row = take_row(state, noise)
