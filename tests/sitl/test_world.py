@@ -1,0 +1,140 @@
+"""The assembled World: clocks and delivery, determinism, the paper's disturbances at a rotor."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sitl.config import ConfigError
+from sitl.physics import layout as L
+from sitl.physics.rotor import ground_effect
+from sitl.world import TARE_US, World, world_tick
+
+
+def trace(world, ticks, throttle, frame):
+    """Truth and every sample over `ticks`, advancing `frame` ticks at a time."""
+    out = []
+    for _ in range(ticks // frame):
+        world.advance(frame, throttle)
+        out.append(world.truth())
+    return out, world.poll_imu(), world.poll_mocap(), world.poll_power(), world.poll_loadcell()
+
+
+def disturbed(seed):
+    w = World("quad", seed)
+    w.set_fan_throttle(60.0)
+    w.set_wind(2.0, 90.0, 0.5)
+    return w
+
+
+def test_same_seed_is_bit_identical_whatever_the_frame_length():
+    a = trace(disturbed(11), 1200, [0.56] * 4, 10)
+    b = trace(disturbed(11), 1200, [0.56] * 4, 300)
+    assert a[0][-1] == b[0][-1]
+    assert a[1:] == b[1:]  # every IMU, mocap, power and load-cell sample, bit for bit
+
+
+def test_different_seed_gives_a_different_trace():
+    a = trace(disturbed(11), 600, [0.56] * 4, 100)
+    b = trace(disturbed(12), 600, [0.56] * 4, 100)
+    assert a[0][-1].position != b[0][-1].position
+    assert a[4] != b[4]
+
+
+def test_world_tick_contract_clock_and_loadcell_rounds():
+    w = World("seesaw", 3)
+    assert w.t_us == TARE_US  # load cells tared at rest first
+    out = np.zeros(2)
+    rounds = []
+    for k in range(1000):
+        t = w.t_us
+        if world_tick(w.kernel, np.array([0.3, 0.3]), t, out):
+            rounds.append(t + 1000)
+        assert w.t_us == t + 1000
+    w.sync()
+    assert len(rounds) == 320  # 320 Hz over one second
+    stamps = [s.t_us for s in w.poll_loadcell()]
+    assert stamps == [(k * 1_000_000) // 320 for k in range(33, 353)]  # the round at 100 ms went into the tare
+    # each round is written at the first tick at or after its stamp
+    assert all(0 <= r - s < 1000 for r, s in zip(rounds, stamps))
+
+
+def test_samples_arrive_after_their_latency_in_order():
+    w = World("quad", 4)
+    w.advance(20, [0.0] * 4)
+    imu, mocap, power = w.poll_imu(), w.poll_mocap(), w.poll_power()
+    assert all(s.t_us + w.imu.params[1] <= w.t_us for s in imu)
+    assert all(s.t_us + w.mocap.params[1] <= w.t_us for s in mocap)
+    assert all(s.t_us + w.power.params[1] <= w.t_us for s in power)
+    w.advance(1000, [0.0] * 4)
+    stamps = [s.t_us for s in w.poll_imu()]
+    assert stamps == sorted(stamps) and len(stamps) == 100
+    assert len(w.poll_power()) == 100
+
+
+def test_quad_rests_on_the_ground_and_the_imu_reads_gravity():
+    w = World("quad", 5)
+    w.advance(500, [0.0] * 4)
+    t = w.truth()
+    assert t.position[2] == pytest.approx(-0.05) and t.velocity == (0.0, 0.0, 0.0)
+    az = np.mean([s.accel[2] for s in w.poll_imu()])
+    assert az == pytest.approx(-9.80665, abs=0.2)  # IMU bias std 0.05 m/s^2, noise averaged out
+    lc = w.poll_loadcell()
+    assert abs(np.mean([s.thrust for s in lc])) < 0.05  # tared, rotors stopped
+
+
+def test_upward_fan_under_a_locked_rotor_reduces_its_thrust():
+    """The paper's open-loop test: constant PWM, beam held level, the fan at full throttle."""
+    calm = World("single-rotor", 6, lock_level=True)
+    fan = World("single-rotor", 6, lock_level=True)
+    fan.set_fan_throttle(100.0)
+    calm.advance(3000, [0.48])
+    fan.advance(3000, [0.48])
+    t_calm = calm.truth().rotor_thrust[0]
+    t_fan = np.mean([fan.truth().rotor_thrust[0] for _ in range(200) if fan.advance(10, [0.48]) is None])
+    assert t_calm == pytest.approx(0.120 * 9.80665, rel=0.1)  # ~120 g at mid throttle
+    assert t_fan < 0.7 * t_calm
+    assert fan.plant.a[0, L.A_VRS] > 0.0  # in the vortex ring region
+
+
+def test_steady_crosswind_at_rotor0_pitches_the_beam_nose_up():
+    """Flapping: a steady (turbulence-free) jet along the beam onto rotor 0 lifts the +x end."""
+    steady = {"fan.jet.turbulence_intensity": 0.0}
+    calm = World("seesaw", 7, overrides=steady)
+    wind = World("seesaw", 7, overrides=steady)
+    wind.set_fan_placement("crosswind-rotor0")
+    wind.set_fan_throttle(100.0)
+    for w in (calm, wind):
+        w.advance(4000, [0.33, 0.33])
+    assert calm.truth().pitch == 0.0
+    assert wind.truth().pitch > math.radians(0.2)
+
+
+def test_plate_under_rotor0_gives_cheeseman_bennett_ground_effect():
+    w = World("seesaw", 8, lock_level=True)
+    w.advance(1500, [0.33, 0.33])
+    before = w.truth().rotor_thrust
+    w.start_plate_cycle(1)
+    w.advance(2500, [0.33, 0.33])  # plate in (1.6 s travel), waiting under the rotor
+    after = w.truth().rotor_thrust
+    expected = ground_effect(w.plant.p, 0.11) / ground_effect(w.plant.p, w.plant.a[0, L.A_HUB + 2] * -1)
+    assert after[0] / before[0] == pytest.approx(expected, rel=1e-3)
+    assert after[1] == pytest.approx(before[1], rel=1e-6)  # the other rotor is not over the plate
+
+
+def test_bad_arguments_and_overrides_fail_naming_the_key():
+    with pytest.raises(ValueError, match="vehicle"):
+        World("hexa", 0)
+    with pytest.raises(ValueError, match="loadcell"):
+        World("quad", 0, loadcell="strain")
+    with pytest.raises(ConfigError, match="body.mass"):
+        World("quad", 0, overrides={"quad.body.mass": -1.0})
+    with pytest.raises(ConfigError, match="jet.test_speed"):
+        World("quad", 0, overrides={"fan.jet.test_speed": -9.0})
+    with pytest.raises(ConfigError, match="nosuch"):
+        World("quad", 0, overrides={"rotor.nosuch": 1.0})
+    w = World("quad", 0)
+    with pytest.raises(ValueError, match="throttle"):
+        w.advance(1, [0.5, 0.5])
+    with pytest.raises(ValueError, match="placement"):
+        w.set_fan_placement("above")
