@@ -60,10 +60,12 @@ P_OFFSET_STD, P_GAIN_STD = 10, 11
 N_PARAMS = 12
 
 # state: sensor header, tare bookkeeping, then one block per rotor
-S_N, S_TARE_LEFT, S_TARE_TOTAL, S_LAST_T = N_HEADER, N_HEADER + 1, N_HEADER + 2, N_HEADER + 3
-S_ROTORS = N_HEADER + 4
-R_FORCE, R_PHASE, R_OMEGA, R_THRUST, R_DRIFT, R_OFFSET, R_GAIN, R_MASS, R_TARE, R_TARE_ACC, R_SAT, R_READ = range(12)
-NR = 12
+S_N, S_TARE_LEFT, S_TARE_TOTAL = N_HEADER, N_HEADER + 1, N_HEADER + 2
+S_ROTORS = N_HEADER + 3
+# per rotor: filtered force, rotor phase, speed and thrust (for the vibration), drift, offset,
+# gain, moving mass, tare, tare accumulator, saturated at the last conversion (1.0 / 0.0)
+R_FORCE, R_PHASE, R_OMEGA, R_THRUST, R_DRIFT, R_OFFSET, R_GAIN, R_MASS, R_TARE, R_TARE_ACC, R_SAT = range(11)
+NR = 11
 N_STATE = S_ROTORS + NR * MAX_ROTORS
 
 # ring row: stamp, visible, thrust (MAX_ROTORS), healthy (MAX_ROTORS, 1.0 / 0.0)
@@ -160,7 +162,6 @@ def loadcell_convert(state, params, noise, ring, t_us, out):
             state[i + R_TARE_ACC] += raw
         reading = raw - state[i + R_TARE]
         state[i + R_SAT] = 1.0 if sat else 0.0
-        state[i + R_READ] = reading
         out[k] = reading
         ring[r, RING_THRUST + k] = reading
         ring[r, RING_HEALTHY + k] = 0.0 if sat else 1.0
@@ -170,7 +171,6 @@ def loadcell_convert(state, params, noise, ring, t_us, out):
             for k in range(n):
                 i = S_ROTORS + NR * k
                 state[i + R_TARE] = state[i + R_TARE_ACC] / state[S_TARE_TOTAL]
-    state[S_LAST_T] = stamp
     return True
 
 
@@ -207,6 +207,11 @@ class LoadCells(SampledSensor):
     @property
     def tared(self) -> bool:
         return self.state[S_TARE_TOTAL] > 0.0 and self.state[S_TARE_LEFT] == 0.0
+
+    @property
+    def healthy(self) -> tuple[bool, ...]:
+        """Per cell: False if its last conversion hit the rating or the ADC's code range."""
+        return tuple(self.state[S_ROTORS + NR * k + R_SAT] == 0.0 for k in range(self.n))
 
     def poll(self, now_us: int) -> list[LoadCellSample]:
         return [self._sample(row) for row in self.poll_rows(now_us)]

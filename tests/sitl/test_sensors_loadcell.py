@@ -100,9 +100,9 @@ def test_saturates_at_the_1_kg_rating_and_flags_unhealthy(thrust, limit):
     b = Bench(**QUIET)
     readings, _, polled = b.run(20, thrust=thrust, f_axial=0.0)
     assert np.all(np.abs(readings - limit) <= b.lc.params[L.P_LSB])
-    assert all(s.healthy == (False, False) for s in polled)
+    assert all(s.healthy == (False, False) for s in polled) and b.lc.healthy == (False, False)
     _, _, polled = b.run(20, thrust=5.0, f_axial=0.0)
-    assert all(s.healthy == (True, True) for s in polled)
+    assert all(s.healthy == (True, True) for s in polled) and b.lc.healthy == (True, True)
 
 
 def test_rotor_imbalance_aliases_at_320_hz():
