@@ -27,8 +27,9 @@ Contract (for sitl/lockstep.py and the flight stack; see docs/architecture.md "T
     w.poll_imu() -> list[ImuSample]          samples whose stamp + latency <= w.t_us, not yet polled
     w.poll_mocap() -> list[MocapSample]      (dropped frames never appear)
     w.poll_power() -> list[PowerSample]
-    w.poll_loadcell() -> list[LoadCellSample]   same rule, for logging; the fast path uses
-                                                loadcell_out
+    w.poll_loadcell() -> list[LoadCellSample]   same rule, for logging (the fast path uses
+                                     loadcell_out); only the last ~0.5 s of rounds are kept
+    w.place(position, rotor_speed=None)  quad only: put it level and at rest at `position` (NED)
     w.truth() -> Truth                 frozen: t_us, position, velocity (NED), q, roll, pitch, yaw,
                                        rates (FRD), rotor_speed, rotor_thrust, bus_voltage,
                                        bus_current
@@ -205,7 +206,8 @@ class World:
             *self._sensor_slots(self.mocap), *self._sensor_slots(self.power),
         )  # fmt: skip
         self._noise = (self.fan, self.wind, self.loadcells, self.imu, self.mocap, self.power)
-        self._pending: dict[str, list] = {"imu": [], "mocap": [], "power": [], "loadcell": []}
+        self._delivered = {"imu": self.imu, "mocap": self.mocap, "power": self.power}
+        self._pending: dict[str, list] = {name: [] for name in self._delivered}
         self._loadcell = np.zeros(v.n_rotors)
         if vehicle != "quad":
             self.plate.place(self._hub0_level(), v.state0[L.X_POS : L.X_POS + 3], (0.0, 1.0, 0.0))
@@ -243,6 +245,7 @@ class World:
             raise RuntimeError("load cells did not finish taring")
         for name in self._pending:
             self._pending[name].clear()
+        self.loadcells.poll(self.t_us)  # the tare rounds are not for the flight stack
 
     # --- running -------------------------------------------------------------------------------
 
@@ -263,15 +266,17 @@ class World:
         self.plant.vrs.refill(self.plant.vrs_state)
         for model in self._noise:
             model.refill()
-        now = self.t_us
-        self._pending["imu"] += self.imu.poll(now)
-        self._pending["mocap"] += self.mocap.poll(now)
-        self._pending["power"] += self.power.poll(now)
-        self._pending["loadcell"] += self.loadcells.poll(now)
+        for name, sensor in self._delivered.items():
+            self._pending[name] += sensor.poll(self.t_us)
+        # load-cell rounds (320 Hz, the fast path reads them through loadcell_out) are converted
+        # only when polled; rounds older than half the ring are dropped unseen
+        d = self.loadcells.delivery
+        written = int(self.loadcells.state[d.count_index])
+        d.read = max(d.read, written - self.loadcells.ring.shape[0] // 2)
 
     def _take(self, name: str) -> list:
-        self.sync()
-        out, self._pending[name] = self._pending[name], []
+        out = self._pending[name] + self._delivered[name].poll(self.t_us)
+        self._pending[name] = []
         return out
 
     def poll_imu(self) -> list[ImuSample]:
@@ -284,7 +289,7 @@ class World:
         return self._take("power")
 
     def poll_loadcell(self) -> list[LoadCellSample]:
-        return self._take("loadcell")
+        return self.loadcells.poll(self.t_us)
 
     def truth(self) -> Truth:
         x, a, b = self.plant.x, self.plant.a, self.plant.b
@@ -306,6 +311,21 @@ class World:
             bus_voltage=float(b[L.B_VOLT]),
             bus_current=float(b[L.B_CURR]),
         )
+
+    def place(self, position, rotor_speed: float | None = None) -> None:
+        """Put the quad at `position` (NED, m), level, at rest, rotors at `rotor_speed` (rad/s) if given."""
+        if self.vehicle != "quad":
+            raise ValueError("only the free-flying quad can be placed; a rig turns about its pivot")
+        pos = np.asarray(position, dtype=np.float64)
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+            raise ValueError(f"position must be a finite NED 3-vector, got {position!r}")
+        x = self.plant.x
+        x[L.X_POS : L.X_POS + 3] = pos
+        x[L.X_VEL : L.X_VEL + 3] = 0.0
+        x[L.X_Q : L.X_Q + 4] = (1.0, 0.0, 0.0, 0.0)
+        x[L.X_RATE : L.X_RATE + 3] = 0.0
+        if rotor_speed is not None:
+            x[L.X_OMEGA : L.X_OMEGA + self.n_rotors] = rotor_speed
 
     # --- environment knobs ---------------------------------------------------------------------
 

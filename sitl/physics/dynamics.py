@@ -89,7 +89,7 @@ def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
         ux /= speed
         uy /= speed
     tilt = flapping_angle(p, omega, speed)
-    s, c = math.sin(tilt), math.cos(tilt)
+    s, c = tilt, 1.0 - 0.5 * tilt * tilt  # small-angle flapping (tilt <= P_FLAP_MAX)
     fx, fy, fz = -t * s * ux, -t * s * uy, -t * c  # disc tilted away from the relative wind
     hub = t * p[P_FLAP_E] * tilt  # hub moment about (u x up) = (-uy, ux, 0): nose-up into a headwind
     mx = ry * fz - rz * fy - hub * uy

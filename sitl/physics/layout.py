@@ -58,7 +58,8 @@ P_FLAP_A = 33  # longitudinal flapping per advance ratio, rad
 P_FLAP_E = 34  # flapping moment arm (equivalent hinge offset), m
 P_FLAP_MAX = 35  # flapping angle limit, rad
 P_DT = 36  # base tick, s
-NP = 37
+P_VH_GAIN = 37  # sqrt(kT / (2 rho pi R^2)): hover induced velocity per rad/s (computed at load)
+NP = 38
 
 # rotor geometry
 G_X = 0  # hub position body FRD (3), m

@@ -25,7 +25,6 @@ the moment T e a1s (equivalent hinge offset e), nose-up into a headwind.
 
 from __future__ import annotations
 
-import math
 
 from numba import njit
 
@@ -36,7 +35,7 @@ from sitl.physics.layout import (
     P_KC,
     P_KT,
     P_RADIUS,
-    P_RHO,
+    P_VH_GAIN,
     P_VRS_FLUCT,
     P_VRS_LOSS,
     P_VRS_NORM,
@@ -64,9 +63,8 @@ def vrs_excess(x):
 
 @njit(cache=True)
 def hover_induced(p, omega):
-    """Momentum-theory hover induced velocity v_h (m/s) of the rotor at speed omega."""
-    area = math.pi * p[P_RADIUS] ** 2
-    return omega * math.sqrt(p[P_KT] / (2.0 * p[P_RHO] * area))
+    """Momentum-theory hover induced velocity v_h = w sqrt(kT / (2 rho A)) (m/s) at speed omega."""
+    return omega * p[P_VH_GAIN]
 
 
 @njit(cache=True)

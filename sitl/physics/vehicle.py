@@ -138,6 +138,7 @@ def load_vehicle(name: str, lock_level: bool = False, overrides: Mapping[str, ob
     p[L.P_IR] = rot["inertia"]
     p[L.P_VRS_LOSS], p[L.P_VRS_FLUCT] = rot["vrs.loss"], rot["vrs.fluctuation"]
     p[L.P_VRS_NORM] = 1.0 / vrs_peak()
+    p[L.P_VH_GAIN] = math.sqrt(p[L.P_KT] / (2.0 * p[L.P_RHO] * math.pi * p[L.P_RADIUS] ** 2))
     p[L.P_DT] = 1e-3
     p[L.P_VRS_A] = math.exp(-2.0 * math.pi * rot["vrs.corner_frequency"] * p[L.P_DT])
     p[L.P_GE_ZMIN] = rot["ground_effect.min_height_ratio"]

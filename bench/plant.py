@@ -1,0 +1,63 @@
+"""Plant benchmark: the quad in the fan jet at full throttle, all sensors on, physics at 1 kHz.
+
+The plant runs alone at a constant hover throttle (no controller), so it drifts in the turbulent
+jet; every simulated second it is put back at the hover point, inside the timed loop. Prints the
+compiled world-tick cost and, on its last line, `rtf=<simulated s per wall s>` (one core). The
+first second runs untimed so numba's compile / cache load is not counted.
+
+    python bench/plant.py [--seconds 60] [--seed 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from sitl.world import QUAD_HOVER_POINT, World, run_ticks
+
+HOVER_THROTTLE = 0.553  # calm-air hover of the shipped quad (see tests/sitl/test_physics_body.py)
+HOVER_SPEED = 1350.0  # rad/s, near the hover rotor speed
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=int, default=60)
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args()
+
+    world = World("quad", seed=a.seed)
+    world.set_fan_placement("below-quad")
+    world.set_fan_throttle(100.0)
+    throttle = np.full(world.n_rotors, HOVER_THROTTLE)
+    world.place(QUAD_HOVER_POINT, HOVER_SPEED)
+    world.advance(1000, throttle)  # warm-up
+
+    samples = 0
+    wall = time.perf_counter()
+    for _ in range(a.seconds):
+        world.place(QUAD_HOVER_POINT)
+        world.advance(1000, throttle)
+        # what the flight stack consumes from Python; load-cell rounds reach it inside the
+        # compiled frame (loadcell_out), so they are computed every tick but not polled here
+        samples += sum(len(p()) for p in (world.poll_imu, world.poll_mocap, world.poll_power))
+    wall = time.perf_counter() - wall
+
+    compiled = 0.0  # the compiled tick alone: 1000-tick runs, refills and polls untimed
+    out = np.zeros(world.n_rotors)
+    for _ in range(20):
+        world.place(QUAD_HOVER_POINT)
+        t = time.perf_counter()
+        run_ticks(world.kernel, throttle, world.t_us, 1000, out)
+        compiled += time.perf_counter() - t
+        world.sync()
+    tick_us = compiled / 20_000 * 1e6
+
+    print(f"simulated {a.seconds} s, {samples} sensor samples delivered, wall {wall:.3f} s")
+    print(f"world_tick {tick_us:.2f} us per 1 ms tick (compiled loop)")
+    print(f"rtf={a.seconds / wall:.1f}")
+
+
+if __name__ == "__main__":
+    main()
