@@ -46,7 +46,6 @@ SI units, integer-us time. Rig pitch is the beam angle about body y, positive wh
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Mapping
 

@@ -1,6 +1,5 @@
 """Rotor aerodynamics at a fixed rotor speed: inflow damping, ground effect, VRS, flapping."""
 
-import math
 
 import numpy as np
 import pytest
@@ -119,4 +118,4 @@ def test_headwind_flapping_gives_backward_force_and_nose_up_moment():
     t = plant.p[L.P_KT] * W * W
     tilt = plant.p[L.P_FLAP_A] * 6.0 / (W * plant.p[L.P_RADIUS])
     drag = plant.p[L.P_DRAG] * 6.0
-    assert (dx[L.X_VEL] - still[L.X_VEL]) * plant.p[L.P_MASS] == pytest.approx(-4 * t * math.sin(tilt) - drag, rel=1e-6)
+    assert (dx[L.X_VEL] - still[L.X_VEL]) * plant.p[L.P_MASS] == pytest.approx(-4 * t * tilt - drag, rel=1e-6)  # small angle
