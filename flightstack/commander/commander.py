@@ -283,7 +283,8 @@ class Commander:
             if self.taking_off and abs(pos[2] - self._goal[2]) < radius:
                 self.taking_off = False
         elif self.mode is Mode.AUTO and self.executor is not None:
-            leg = self.executor.update(t_us, pos, self.on_ground(), radius)
+            # a land / RTL leg completes only at the landing disarm (_detect_landing)
+            leg = self.executor.update(t_us, pos, False, radius)
             self._drain_executor()
             if leg is not None:
                 self._fly_leg(leg, pos, radius)

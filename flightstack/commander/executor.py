@@ -88,6 +88,8 @@ class MissionExecutor:
     def _leg_for(self, item: MissionItem, position: Vec3) -> Leg:
         if item.command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return Leg("rtl", self._home)
+        if item.command == mav.MAV_CMD_NAV_DELAY:  # wait where we are (MAVSDK's loiter time)
+            return Leg("fly", position)
         target = item_target(item, self._origin, self._home, position)
         if item.command == mav.MAV_CMD_NAV_TAKEOFF:
             return Leg("fly", (position[0], position[1], target[2]))

@@ -16,7 +16,7 @@ from flightstack.types import Vec3
 
 NAV_COMMANDS = frozenset({
     mav.MAV_CMD_NAV_WAYPOINT, mav.MAV_CMD_NAV_LOITER_TIME, mav.MAV_CMD_NAV_TAKEOFF,
-    mav.MAV_CMD_NAV_LAND, mav.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    mav.MAV_CMD_NAV_LAND, mav.MAV_CMD_NAV_RETURN_TO_LAUNCH, mav.MAV_CMD_NAV_DELAY,
 })
 DO_COMMANDS = frozenset({mav.MAV_CMD_DO_CHANGE_SPEED, mav.MAV_CMD_DO_SET_PARAMETER})
 GLOBAL_FRAMES = frozenset({
@@ -57,8 +57,8 @@ def item_problem(item: MissionItem) -> tuple[int, str] | None:
         return mav.MAV_MISSION_INVALID, f"item {item.seq}: position is not finite"
     if item.frame in GLOBAL_FRAMES and not (abs(item.x) <= 90.0 and abs(item.y) <= 180.0):
         return mav.MAV_MISSION_INVALID_PARAM5_X, f"item {item.seq}: latitude/longitude out of range"
-    if item.command in (mav.MAV_CMD_NAV_WAYPOINT, mav.MAV_CMD_NAV_LOITER_TIME):
-        if not (_default(item.param1, 0.0) >= 0.0):
+    if item.command in (mav.MAV_CMD_NAV_WAYPOINT, mav.MAV_CMD_NAV_LOITER_TIME, mav.MAV_CMD_NAV_DELAY):
+        if not (_default(item.param1, 0.0) >= 0.0):  # NAV_DELAY's -1 (time of day) is not supported
             return mav.MAV_MISSION_INVALID_PARAM1, f"item {item.seq}: hold time must be >= 0 s"
     if item.command == mav.MAV_CMD_DO_CHANGE_SPEED and not (0.0 < _default(item.param2, -1.0) <= 20.0):
         return mav.MAV_MISSION_INVALID_PARAM2, f"item {item.seq}: speed must be in (0, 20] m/s"

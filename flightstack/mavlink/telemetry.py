@@ -95,7 +95,8 @@ class TelemetryBuilder:
         )
 
     def sys_status(self, t_us: int):
-        health = SENSORS_PRESENT
+        # GEOFENCE healthy but absent: no fence, hence never a breach (MAVProxy warns on a clear bit)
+        health = SENSORS_PRESENT | mav.MAV_SYS_STATUS_GEOFENCE
         if not self.cmd.mocap_fresh() and self.cmd.vehicle not in RIG_VEHICLES:
             health &= ~mav.MAV_SYS_STATUS_SENSOR_VISION_POSITION
         if not all(self.cmd.loadcells_ok):
