@@ -24,7 +24,9 @@ from numba import njit
 
 from sitl.physics.layout import (
     A_AIR,
+    A_AIRB,
     A_FLUCT,
+    A_GE,
     A_SURF,
     A_THRUST,
     G_SPIN,
@@ -65,7 +67,8 @@ from sitl.physics.rotor import flapping_angle, ground_effect, thrust, vrs_shape
 
 @njit(cache=True)
 def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
-    """Rotor i's aerodynamics at state x, (bvx, bvy, bvz) the body velocity in body axes.
+    """Rotor i's aerodynamics at state x, (bvx, bvy, bvz) the body velocity in body axes, with the
+    air velocity and ground effect held in aux (hold_inputs).
 
     Returns (thrust, fx, fy, fz, mx, my, mz, climb, shape): force (N) and moment (N m, about the
     body origin, without the motor reaction) in body FRD, the hub's axial climb speed through the
@@ -77,12 +80,11 @@ def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
     vx = bvx + py * rz - pz * ry  # hub velocity, body: v + Omega x r
     vy = bvy + pz * rx - px * rz
     vz = bvz + px * ry - py * rx
-    wx, wy, wz = rotate_inverse(x, X_Q, a[i, A_AIR], a[i, A_AIR + 1], a[i, A_AIR + 2])
+    wx, wy, wz = a[i, A_AIRB], a[i, A_AIRB + 1], a[i, A_AIRB + 2]
     dv = -vz - wz  # paper's inflow change: hub climb rate + air moving up through the disc
     climb = wz - vz  # hub climb speed relative to the air (along the rotor axis, up)
     shape = vrs_shape(p, omega, climb)
-    hub_z = x[X_POS + 2] + rotate(x, X_Q, rx, ry, rz)[2]
-    t = thrust(p, omega, dv, shape, a[i, A_FLUCT], ground_effect(p, a[i, A_SURF] - hub_z))
+    t = thrust(p, omega, dv, shape, a[i, A_FLUCT], a[i, A_GE])
     ux, uy = vx - wx, vy - wy  # in-plane hub velocity through the air
     speed = math.sqrt(ux * ux + uy * uy)
     if speed > 1e-9:
@@ -96,6 +98,17 @@ def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
     my = rz * fx - rx * fz + hub * ux
     mz = rx * fy - ry * fx
     return t, fx, fy, fz, mx, my, mz, climb, shape
+
+
+@njit(cache=True)
+def hold_inputs(x, p, g, a):
+    """Per-rotor inputs held over a tick, from state x: air velocity in body axes, ground effect."""
+    for i in range(g.shape[0]):
+        a[i, A_AIRB], a[i, A_AIRB + 1], a[i, A_AIRB + 2] = rotate_inverse(
+            x, X_Q, a[i, A_AIR], a[i, A_AIR + 1], a[i, A_AIR + 2]
+        )
+        hub_z = x[X_POS + 2] + rotate(x, X_Q, g[i, G_X], g[i, G_X + 1], g[i, G_X + 2])[2]
+        a[i, A_GE] = ground_effect(p, a[i, A_SURF] - hub_z)
 
 
 @njit(cache=True)

@@ -79,7 +79,10 @@ A_HUB = 9  # hub position NED (3), m
 A_FAXIAL = 12  # specific force along the rotor axis at the hub (at rest: +g), m/s^2
 A_VAXIAL = 13  # hub velocity along the rotor axis (for the finite-difference acceleration), m/s
 A_FLUCT = 14  # low-pass unit-variance VRS fluctuation process
-NA = 15
+# aux: inputs held over a tick, from the tick's start state (the attitude moves < 1 mrad per tick)
+A_AIRB = 15  # local air velocity in body FRD (3), m/s
+A_GE = 18  # ground-effect thrust ratio at the hub's height
+NA = 19
 
 # bus
 B_VOLT = 0  # bus voltage, V

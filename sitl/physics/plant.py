@@ -1,7 +1,8 @@
 """One base tick of the plant: VRS fluctuation process, RK4 step, ground contact, tick outputs.
 
 The environment inputs in aux (local air velocity, surface height per rotor) are held over the
-tick; the outputs (thrust, current, hub position, axial specific force, bus voltage and current,
+tick, and so are their body-frame forms (air in body axes, ground-effect ratio) from the tick's
+start state; the outputs (thrust, current, hub position, axial specific force, bus voltage and current,
 body specific force) are evaluated at the end-of-tick state, which is what the sensors sample.
 """
 
@@ -14,7 +15,7 @@ from numba import njit
 
 from sitl.environment.noise import NoiseBlock, take_row
 
-from sitl.physics.dynamics import ground_contact, rk4_step, rotor_wrench
+from sitl.physics.dynamics import ground_contact, hold_inputs, rk4_step, rotor_wrench
 from sitl.physics.layout import (
     A_CLIMB,
     A_CURRENT,
@@ -60,6 +61,7 @@ def plant_tick(x, throttle, p, g, a, b, work, vrs_noise, row):
         a[i, A_FLUCT] = pole * a[i, A_FLUCT] + gain * vrs_noise[row, i]
     for k in range(3):
         b[B_VPREV + k] = x[X_VEL + k]
+    hold_inputs(x, p, g, a)
     rk4_step(x, throttle, p, g, a, work)
     b[B_CONTACT] = 1.0 if ground_contact(x, p, a, n) else 0.0
     plant_outputs(x, throttle, p, g, a, b, True)
@@ -70,6 +72,7 @@ def plant_outputs(x, throttle, p, g, a, b, differentiate):
     """Write the tick outputs of state x into aux and bus (finite differences only if differentiate)."""
     n = g.shape[0]
     dt = p[P_DT]
+    hold_inputs(x, p, g, a)
     vbus = bus_voltage(p, throttle, x[X_OMEGA:], n)
     ibat = 0.0
     ux, uy, uz = rotate(x, X_Q, 0.0, 0.0, -1.0)  # rotor axis (up) in NED

@@ -1,11 +1,10 @@
 """Rotor aerodynamics at a fixed rotor speed: inflow damping, ground effect, VRS, flapping."""
 
-
 import numpy as np
 import pytest
 
 from sitl.physics import layout as L
-from sitl.physics.dynamics import derivative
+from sitl.physics.dynamics import derivative, hold_inputs
 from sitl.physics.plant import Plant, plant_outputs
 from sitl.physics.rotor import hover_induced
 from sitl.physics.vehicle import load_vehicle
@@ -110,8 +109,10 @@ def test_headwind_flapping_gives_backward_force_and_nose_up_moment():
     plant.x[L.X_OMEGA : L.X_OMEGA + 4] = W
     dx = np.zeros(L.NX)
     still = np.zeros(L.NX)
+    hold_inputs(plant.x, plant.p, plant.g, plant.a)
     derivative(plant.x, np.zeros(4), plant.p, plant.g, plant.a, still)
     plant.a[:, L.A_AIR] = -6.0  # 6 m/s from the front (air moving south)
+    hold_inputs(plant.x, plant.p, plant.g, plant.a)
     derivative(plant.x, np.zeros(4), plant.p, plant.g, plant.a, dx)
     assert dx[L.X_RATE + 1] - still[L.X_RATE + 1] > 0.0  # nose-up
     assert dx[L.X_VEL] - still[L.X_VEL] < 0.0  # pushed downwind
