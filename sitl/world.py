@@ -9,6 +9,10 @@ Contract (for sitl/lockstep.py and the flight stack; see docs/architecture.md "T
         lock_level  rigs only: hold the beam at 0 rad (the paper's open-loop thrust measurements)
         loadcell  "beam" (CE08685) | "column" (DYZ-100) parameter set
         overrides {"<file>.<dotted.key>": value} applied on top of the shipped parameter files
+                  (e.g. "quad.body.mass", "rotor.vrs.loss", "fan.jet.test_speed",
+                  "loadcell_column.cell.noise", "nau7802.adc.rate"); checked like the file
+        The world starts at t_us = TARE_US (100 ms): the load cells tare at rest first, rotors
+        stopped and the beam held.
     w.n_rotors                       4 for the quad, 2 for the see-saw, 1 for the single-rotor rig
     w.kernel                         tuple of numpy arrays (state, parameters, environment, sensors,
                                      pre-drawn noise); same structure for every vehicle (one compile)
@@ -20,7 +24,7 @@ Contract (for sitl/lockstep.py and the flight stack; see docs/architecture.md "T
                       (k * 1_000_000) // 320 <= t_us + 1000 became due, it is written here
                       (N, tared, positive = rotor pulling up) and the call returns True
     w.sync()                         after running world_tick from compiled code, call once per
-                                     frame (at most every 1000 ticks): refills noise blocks and
+                                     frame (at least every 1000 ticks): refills noise blocks and
                                      collects the sensor samples the compiled ticks produced
     w.advance(n_ticks, throttle)     the plant alone: n ticks of world_tick at constant throttle
     w.t_us                           current world time, integer us
@@ -36,8 +40,12 @@ Contract (for sitl/lockstep.py and the flight stack; see docs/architecture.md "T
     Environment knobs (the SITL maps SIM_ parameters onto them):
     w.set_fan_throttle(pct)            0..100 %, constant
     w.start_fan_schedule()             the paper's ascending-then-descending step schedule, from now
-    w.set_fan_placement(name)          "below-rotor0" | "below-quad" | "crosswind-rotor0"
-    w.start_plate_cycle(repetitions)   the paper's moving ground-effect plate, from now
+    w.fan_schedule_duration_us         one schedule run including its settled air
+    w.set_fan_placement(name)          "below-rotor0" (rigs' default) | "below-quad" (the quad's,
+                                       aimed at QUAD_HOVER_POINT) | "crosswind-rotor0" (rigs: level
+                                       with rotor 0, blowing along the beam from beyond its +x end)
+    w.start_plate_cycle(repetitions=None)  rigs: the paper's moving plate under rotor 0, from now
+    w.plate_sequence_duration_us
     w.set_wind(speed, dir_deg, turbulence)   steady wind from dir_deg (compass, from) + Dryden
 
 Frames and units: NED world (ground plane z = 0), FRD body, quaternion (w, x, y, z) body -> NED,
