@@ -3,7 +3,7 @@
 The summary's schema is the one of issue 5: `trial`, `seed`, `fraction_thrust_below_classic`, and
 under `modes` one object per controller with `runs`, `max_abs_pitch_deg`, `mean_abs_pitch_deg`,
 `runs_hit_limit`, `net_thrust_rise_pct`, `mean_norm_error`, `peak_norm_error`, `rms_error_m`,
-`max_error_m` (plus `mean_error_m`). A figure the trial does not measure is null: rig figures for
+`max_error_m` (plus `mean_error_m`, and `starts_s`: each run's disturbance start in simulated time). A figure the trial does not measure is null: rig figures for
 the rigs, position errors for free flight, net thrust for the dual rig.
 """
 
@@ -88,6 +88,6 @@ def analyse(protocol: Protocol, records: dict[str, Record], seed: int) -> Analys
         "seed": seed,
         "fraction_thrust_below_classic": fraction,
         "window_s": list(protocol.window),
-        "modes": {m: {k: modes[m][k] for k in SUMMARY_MODE_KEYS} for m in modes},
+        "modes": {m: {**{k: modes[m][k] for k in SUMMARY_MODE_KEYS}, "starts_s": [t * 1e-6 for t in records[m].starts_us]} for m in modes},
     }
     return Analysis(tau, aligned, summary)

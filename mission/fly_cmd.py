@@ -107,7 +107,7 @@ def run(args) -> int:
     tlog_path = args.tlog or f"fly-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}.tlog"
     Path(tlog_path).parent.mkdir(parents=True, exist_ok=True)
     try:
-        with GroundStation(args.connect, tlog_path) as gs:
+        with GroundStation.open(args.connect, tlog_path) as gs:
             gs.connect()
             print(f"connected to system {gs.system}", file=sys.stdout)
             summary = fly(gs, items, args.param, args.timeout, sys.stdout)

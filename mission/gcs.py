@@ -22,6 +22,9 @@ MODES = {name: number for number, name in mavutil.mode_mapping_acm.items()}  # A
 _LOCAL_FRAMES = {MAV.MAV_FRAME_LOCAL_NED, MAV.MAV_FRAME_LOCAL_ENU, MAV.MAV_FRAME_LOCAL_OFFSET_NED, MAV.MAV_FRAME_BODY_OFFSET_NED}
 
 
+RESEND_S = 1.0  # a request unanswered this long (wall clock) is sent again: UDP may drop it
+
+
 class GcsError(RuntimeError):
     """The vehicle refused, or did not answer in time; the message says what was asked."""
 
@@ -36,22 +39,32 @@ def mission_item_int(item: MissionItem, target_system: int, target_component: in
     )
 
 
+GCS_SYSTEM, GCS_COMPONENT = 255, MAV.MAV_COMP_ID_MISSIONPLANNER
+
+
 class GroundStation:
-    def __init__(self, url: str, tlog_path: str | None = None) -> None:
-        self.conn = mavutil.mavlink_connection(url, source_system=255, source_component=MAV.MAV_COMP_ID_MISSIONPLANNER)
-        if tlog_path is not None:
-            self.conn.setup_logfile(tlog_path)
+    """Over a pymavlink connection, or anything that quacks like one (mission.memory_link)."""
+
+    def __init__(self, conn) -> None:
+        self.conn = conn
         self.hooks: list[Callable] = []
         self.collector: Collector | None = None
         self.system = 0
         self.component = 0
         self.custom_mode = -1
         self.armed = False
-        self._last_beat = 0.0
+        self._last_beat: int | None = None
+
+    @classmethod
+    def open(cls, url: str, tlog_path: str | None = None) -> "GroundStation":
+        conn = mavutil.mavlink_connection(url, source_system=GCS_SYSTEM, source_component=GCS_COMPONENT)
+        if tlog_path is not None:
+            conn.setup_logfile(tlog_path)
+        return cls(conn)
 
     def close(self) -> None:
         self.conn.close()
-        if self.conn.logfile is not None:
+        if getattr(self.conn, "logfile", None) is not None:
             self.conn.logfile.close()
 
     def __enter__(self) -> "GroundStation":
@@ -71,9 +84,10 @@ class GroundStation:
             hook(m)
 
     def _beat(self) -> None:
-        # a GCS heartbeat at 1 Hz keeps the vehicle's GCS-loss failsafe quiet
-        now = time.monotonic()
-        if now - self._last_beat >= 1.0:
+        # a GCS heartbeat every second of vehicle time keeps its GCS-loss failsafe quiet, however
+        # fast the vehicle's clock runs
+        now = self.collector.last_t_us if self.collector is not None else 0
+        if self._last_beat is None or now - self._last_beat >= 1_000_000 or now < self._last_beat:
             self._last_beat = now
             self.conn.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
 
@@ -119,13 +133,13 @@ class GroundStation:
     def set_param(self, name: str, value: float, timeout: float = 5.0) -> float:
         """Set and wait for the echo; GcsError if the vehicle refuses or does not know the name."""
         pid = name.encode()
-        for _ in range(3):
+        for _ in range(max(1, round(timeout / RESEND_S))):
             self.conn.mav.param_set_send(self.system, self.component, pid, float(value), MAV.MAV_PARAM_TYPE_REAL32)
             try:
                 m = self.wait(
                     lambda m: (self._from_vehicle(m, "PARAM_VALUE") and m.param_id == name)
                     or (self._from_vehicle(m, "PARAM_ERROR") and m.param_id == name),
-                    timeout / 3, f"PARAM_VALUE {name}",
+                    RESEND_S, f"PARAM_VALUE {name}",
                 )
             except GcsError:
                 continue
@@ -139,10 +153,10 @@ class GroundStation:
     def command(self, cmd: int, *params: float, timeout: float = 5.0) -> None:
         """COMMAND_LONG, resent until acknowledged; GcsError unless ACCEPTED."""
         p = (list(params) + [0.0] * 7)[:7]
-        for attempt in range(3):
-            self.conn.mav.command_long_send(self.system, self.component, cmd, attempt, *p)
+        for attempt in range(max(1, round(timeout / RESEND_S))):
+            self.conn.mav.command_long_send(self.system, self.component, cmd, min(attempt, 255), *p)
             try:
-                ack = self.wait(lambda m: self._from_vehicle(m, "COMMAND_ACK") and m.command == cmd, timeout / 3, f"COMMAND_ACK {cmd}")
+                ack = self.wait(lambda m: self._from_vehicle(m, "COMMAND_ACK") and m.command == cmd, RESEND_S, f"COMMAND_ACK {cmd}")
             except GcsError:
                 continue
             if ack.result == MAV.MAV_RESULT_IN_PROGRESS:

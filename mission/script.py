@@ -1,17 +1,24 @@
 """The one script a trial flies, whichever way the vehicle is reached (MAVLink or in-process).
 
-Every step waits on simulated time, never on the wall clock, and the disturbance instants are the
-ones the vehicle announces, so both ways fly the same protocol on the same simulated timeline.
+Every step waits on simulated time, never on the wall clock, and the timeline is absolute: arm at
+ARM_AT_US, the first disturbance at FIRST_START_US, each next one the moment the last run ends.
+The SITL starts a SIM_*_SEQ disturbance on the first whole 100 ms after the set arrives and
+announces the instant, so the script sends each set SLOT_MARGIN_US before the instant it wants:
+a ground station that answers within that margin of simulated time gets exactly that instant,
+as the in-process way always does, and both meet the same turbulence and sensor noise.
 """
 
 from __future__ import annotations
 
 from typing import Callable, Protocol as Interface
 
-from mission.protocols import HOVER_ALT_M, LEAD_IN_S, Protocol
+from mission.protocols import HOVER_ALT_M, Protocol
 from mission.record import Record
 
-ARM_AT_US = 1_000_000  # chosen: sensors delivering and load cells tared before arming
+ARM_AT_US = 10_000_000  # chosen: leaves a ground station time to connect while the SITL's clock runs
+FIRST_START_US = 18_000_000  # chosen: 8 s after arming to level the rig or take off and settle
+SLOT_US = 100_000  # the SITL's start alignment (sitl.process.SCHEDULE_ALIGN_US)
+SLOT_MARGIN_US = 90_000  # send a start this long before the slot wanted (< SLOT_US)
 
 
 class Vehicle(Interface):
@@ -36,6 +43,9 @@ def tfb_value(mode: str) -> int:
 
 def fly(v: Vehicle, protocol: Protocol, mode: str, runs: int, on_run: Callable[[int], None] = lambda k: None) -> Record:
     """Level the rig or take off, run `runs` disturbances back to back, land; the record of it all."""
+    run_us = round(protocol.run_s * 1e6)
+    if run_us % SLOT_US:
+        raise ValueError(f"{protocol.name}: a run of {run_us} us does not end on a {SLOT_US} us start slot")
     v.set_param("TFB_ENABLE", tfb_value(mode))
     v.run_until(ARM_AT_US)
     if protocol.flight:
@@ -45,17 +55,19 @@ def fly(v: Vehicle, protocol: Protocol, mode: str, runs: int, on_run: Callable[[
     else:
         v.set_mode("STABILIZE")
         v.arm()
-    v.run_until(round(LEAD_IN_S * 1e6))
-    run_us = round(protocol.run_s * 1e6)
-    if protocol.disturbance == "plate":
-        v.set_param("SIM_PLATE_SEQ", runs)  # the plate's cycles run back to back, as the paper's
     starts: list[int] = []
     for k in range(runs):
+        wanted = FIRST_START_US + k * run_us
         if protocol.disturbance == "fan":
+            v.run_until(wanted - SLOT_MARGIN_US)
             v.set_param("SIM_FAN_SEQ", 1)
             starts.append(v.wait_start(k))
-        else:  # one announcement for all cycles; cycle k starts k cycle lengths later
-            starts.append(v.wait_start(0) + k * run_us)
+        elif k == 0:  # the plate's cycles run back to back from one set, as the paper's did
+            v.run_until(wanted - SLOT_MARGIN_US)
+            v.set_param("SIM_PLATE_SEQ", runs)
+            starts.append(v.wait_start(0))
+        else:
+            starts.append(starts[0] + k * run_us)
         v.run_until(starts[-1] + run_us)
         on_run(k)
     if protocol.flight:

@@ -17,11 +17,11 @@ from typing import Callable
 
 from tqdm import tqdm
 
-from mission import plots, protocols, report, script
+from mission import plots, protocols, report, script, trial_vehicle
 from mission.analysis import Analysis, analyse
 from mission.record import Record
 
-SITL_SPEED = 1000.0  # `flightstack sitl --speed`: far above what the machine reaches, i.e. as fast as it runs
+SITL_SPEED = "inf"  # `flightstack sitl --speed`: as fast as it runs (the ground station waits on simulated time)
 
 
 @dataclass(frozen=True)
@@ -31,19 +31,16 @@ class Job:
     runs: int
     seed: int
     direct: bool
-    out: str  # the trial's output folder (the MAVLink job records its tlog there)
+    out: str  # the trial's output folder (the MAVLink job's SITL writes its logs there)
 
 
 def fly_job(job: Job, on_run: Callable[[int], None]) -> Record:
     protocol = protocols.get(job.trial)
     if job.direct:
-        from mission.direct_vehicle import DirectVehicle
-
-        with DirectVehicle(protocol, job.seed) as v:
-            return script.fly(v, protocol, job.mode, job.runs, on_run)
-    from mission.mavlink_vehicle import MavlinkVehicle
-
-    with MavlinkVehicle(protocol, job.seed, SITL_SPEED, str(Path(job.out) / f"{job.mode}.tlog")) as v:
+        vehicle = trial_vehicle.direct(protocol, job.seed)
+    else:
+        vehicle = trial_vehicle.over_mavlink(protocol, job.seed, SITL_SPEED, str(Path(job.out) / f"logs-{job.mode}"))
+    with vehicle as v:
         return script.fly(v, protocol, job.mode, job.runs, on_run)
 
 

@@ -38,3 +38,38 @@ def tlog_writer():
     yield make
     for w in writers:
         w.close()
+
+
+def free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def sitl():
+    """Start `flightstack sitl` sending to a fresh loopback port; returns (start(vehicle, *args) -> port)."""
+    import subprocess
+    import sys
+
+    procs = []
+
+    def start(vehicle="quad", *extra):
+        port = free_udp_port()
+        procs.append(subprocess.Popen(
+            [sys.executable, "-m", "flightstack", "sitl", "--vehicle", vehicle, "--seed", "4",
+             "--mavlink", f"udpout:127.0.0.1:{port}", *extra],
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        ))
+        return port
+
+    yield start
+    for p in procs:
+        p.terminate()
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()

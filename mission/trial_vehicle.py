@@ -1,0 +1,160 @@
+"""The vehicle a trial script flies (mission.script.Vehicle), as a ground station sees it.
+
+The same class serves both ways of flying: over a `flightstack sitl` process on loopback UDP
+(`over_mavlink`), or over an in-memory link to the same simulation in this process (`direct`,
+mission.memory_link). Either way it is the ground station of mission.gcs speaking MAVLink to the
+vehicle's own endpoint, and the record is built from the telemetry the vehicle sent.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+from typing import Callable
+
+import numpy as np
+
+from mission import events
+from mission.gcs import MAV, GcsError, GroundStation
+from mission.protocols import Protocol
+from mission.record import Record, Series
+
+TELEMETRY_INTERVAL_US = 10_000  # the paper's 100 Hz telemetry for what the trial measures
+MEASURED = ("ATTITUDE", "LOCAL_POSITION_NED", "POSITION_TARGET_LOCAL_NED", "NAMED_VALUE_FLOAT")
+UNUSED = ("ATTITUDE_QUATERNION", "GLOBAL_POSITION_INT", "VFR_HUD")  # off: less for both ends to pack and parse
+N_ROTORS = {"quad": 4, "seesaw": 2, "single-rotor": 1}
+STARTUP_TIMEOUT_S = 120.0  # guard: the first start compiles (or loads) the numba cache
+STEP_TIMEOUT_S = 300.0  # guard for any one wait on simulated time
+
+
+class TrialVehicle:
+    def __init__(self, gs: GroundStation, protocol: Protocol, diagnose: Callable[[], str] = lambda: "",
+                 release: Callable[[], None] = lambda: None) -> None:
+        self.gs = gs
+        self.flight = protocol.flight
+        self.n_rotors = N_ROTORS[protocol.vehicle]
+        self._diagnose = diagnose  # why the vehicle went away, for error messages
+        self._release = release
+        try:
+            gs.connect(timeout=STARTUP_TIMEOUT_S)
+            for name in MEASURED + UNUSED:
+                interval = TELEMETRY_INTERVAL_US if name in MEASURED else -1
+                gs.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, getattr(MAV, f"MAVLINK_MSG_ID_{name}"), interval)
+            if protocol.fan_placement is not None:
+                from sitl.process import FAN_PLACEMENTS
+
+                gs.set_param("SIM_FAN_POS", FAN_PLACEMENTS.index(protocol.fan_placement))
+        except GcsError as e:
+            self.close()
+            raise GcsError(f"{e}{diagnose()}") from None
+
+    def close(self) -> None:
+        self.gs.close()
+        self._release()
+
+    def __enter__(self) -> "TrialVehicle":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- mission.script.Vehicle ------------------------------------------------------------------
+    def _guard(self, action: Callable, *args):
+        try:
+            return action(*args)
+        except GcsError as e:
+            raise GcsError(f"{e}{self._diagnose()}") from None
+
+    def now_us(self) -> int:
+        return self.gs.collector.last_t_us
+
+    def set_param(self, name: str, value: float) -> None:
+        self._guard(self.gs.set_param, name, value)
+
+    def set_mode(self, name: str) -> None:
+        self._guard(self.gs.set_mode, name)
+
+    def arm(self) -> None:
+        self._guard(self.gs.arm)
+
+    def takeoff(self, alt_m: float) -> None:
+        self._guard(self.gs.command, MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, float("nan"), 0, 0, alt_m)
+
+    def _pump(self, predicate, what: str) -> None:
+        self._guard(self.gs.pump, predicate, STEP_TIMEOUT_S, what)
+
+    def run_until(self, t_us: int) -> None:
+        self._pump(lambda: self.gs.collector.last_t_us >= t_us, f"simulated time {t_us * 1e-6:.2f} s")
+
+    def wait_start(self, k: int) -> int:
+        found: list[int] = []
+
+        def announced() -> bool:
+            found[:] = events.disturbance_starts(self.gs.collector.texts)
+            return len(found) > k
+
+        self._pump(announced, f"the announcement of disturbance {k + 1}")
+        return found[k]
+
+    def wait_disarmed(self) -> None:
+        self._pump(lambda: not self.gs.armed, "the landing disarm")
+
+    def record(self, mode: str, starts_us: tuple[int, ...]) -> Record:
+        t = self.gs.collector.telemetry()
+        names = [f"THR{i}" for i in range(self.n_rotors)]
+        missing = [n for n in names if n not in t.named] + ([] if t.attitude is not None else ["ATTITUDE"])
+        if missing:
+            raise GcsError(f"no telemetry for {', '.join(missing)} from the vehicle")
+        thr = [t.named[n] for n in names]
+        stamps = thr[0].t_us
+        for s in thr[1:]:  # every rotor's value goes out in the same frame; keep the common stamps
+            stamps = np.intersect1d(stamps, s.t_us)
+        values = np.column_stack([s.values[np.searchsorted(s.t_us, stamps)] for s in thr])
+        return Record(
+            mode=mode,
+            pitch=Series(t.attitude.t_us, t.attitude.values[:, 1]),
+            thrust=Series(stamps, values),
+            position=t.local_position if self.flight else None,
+            setpoint=t.target if self.flight else None,
+            starts_us=starts_us,
+        )
+
+
+def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str) -> TrialVehicle:
+    """A `flightstack sitl` process of the trial's vehicle, sending to a free loopback port; the
+    vehicle's own logs (.tlog of every message, .ulg of every loop signal) go to `log_dir`."""
+    gs = GroundStation.open("udpin:127.0.0.1:0")
+    port = gs.conn.port.getsockname()[1]
+    stderr = tempfile.TemporaryFile()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "flightstack", "sitl", "--vehicle", protocol.vehicle, "--seed", str(seed),
+         "--speed", str(speed), "--mavlink", f"udpout:127.0.0.1:{port}", "--log-dir", log_dir],
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr,
+    )
+
+    def diagnose() -> str:
+        if proc.poll() is None:
+            return ""
+        stderr.seek(0)
+        tail = stderr.read().decode(errors="replace").strip().splitlines()[-5:]
+        return f" (flightstack sitl exited with {proc.returncode}: {' | '.join(tail)})"
+
+    def release() -> None:
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        stderr.close()
+
+    return TrialVehicle(gs, protocol, diagnose, release)
+
+
+def direct(protocol: Protocol, seed: int) -> TrialVehicle:
+    """The same simulation in this process, reached over an in-memory link (no sockets)."""
+    from mission.memory_link import MemoryConnection
+
+    return TrialVehicle(GroundStation(MemoryConnection(protocol.vehicle, seed)), protocol)
