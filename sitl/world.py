@@ -157,15 +157,16 @@ class Truth:
     bus_current: float  # A
 
 
-def _split_overrides(overrides: Mapping[str, object] | None, vehicle_file: str):
+def _split_overrides(overrides: Mapping[str, object] | None):
+    """Physics overrides (checked by load_vehicle) and the other files' keys, by file."""
     physics: dict[str, object] = {}
     other: dict[str, dict[str, object]] = {f: {} for f in OTHER_FILES}
     for key, value in (overrides or {}).items():
         head, _, rest = key.partition(".")
         if head in other and rest:
-            other[head]["adc." + rest.partition(".")[2] if head == "nau7802" else rest] = value
+            other[head][rest] = value  # nau7802 keys stay "adc.*", as its loader expects
         else:
-            physics[key] = value  # vehicle, rotor, motor, battery, atmosphere: checked there
+            physics[key] = value
     return physics, other
 
 
@@ -184,7 +185,7 @@ class World:
             raise ValueError(f"vehicle {vehicle!r}: expected one of {sorted(VEHICLE_FILES)}")
         if loadcell not in LOADCELL_FILES:
             raise ValueError(f"loadcell {loadcell!r}: expected one of {sorted(LOADCELL_FILES)}")
-        physics, other = _split_overrides(overrides, VEHICLE_FILES[vehicle])
+        physics, other = _split_overrides(overrides)
         v = load_vehicle(vehicle, lock_level, physics)
         cell = LOADCELL_FILES[loadcell]
         lc_over = {**other[cell], **other["nau7802"]}
