@@ -98,3 +98,20 @@ def test_takes_off_when_thrust_exceeds_weight():
     plant.run(1000, [0.8] * 4)
     assert plant.x[L.X_POS + 2] < -plant.p[L.P_CONTACT_H] - 0.1
     assert plant.b[L.B_CONTACT] == 0.0
+
+
+@pytest.mark.parametrize(
+    "throttle, axis, sign",
+    [
+        ([0.6, 0.5, 0.6, 0.5], 1, +1),  # front rotors (0 FR, 2 FL) harder: nose up, +pitch rate
+        ([0.6, 0.5, 0.5, 0.6], 0, -1),  # right rotors (0 FR, 3 RR) harder: roll left, -roll rate
+        ([0.6, 0.6, 0.5, 0.5], 2, +1),  # CCW rotors (0, 1) harder: reaction yaws clockwise, +yaw rate
+    ],
+)
+def test_quad_x_rotor_order_and_spin_give_arducopter_signs(throttle, axis, sign):
+    plant = quad(altitude=20.0)
+    plant.x[L.X_OMEGA : L.X_OMEGA + 4] = 1350.0
+    plant.run(100, throttle)
+    rates = plant.x[L.X_RATE : L.X_RATE + 3]
+    assert sign * rates[axis] > 0.05
+    assert np.all(np.abs(np.delete(rates, axis)) < 0.05 * abs(rates[axis]))

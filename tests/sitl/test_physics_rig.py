@@ -66,6 +66,9 @@ def test_full_throttle_drives_the_beam_onto_the_other_stop():
     plant = Plant(load_vehicle("single-rotor"), np.random.default_rng(5))
     theta = pitch_trace(plant, 3000, [1.0])
     assert theta[-1] == pytest.approx(plant.p[L.P_STOP], abs=math.radians(1.0))
+    # positive pitch = the +x end (rotor 0) up: its hub is 0.35 sin(30 deg) above the pivot
+    rise = plant.x[L.X_POS + 2] - plant.a[0, L.A_HUB + 2]
+    assert rise == pytest.approx(0.35 * math.sin(theta[-1]) + 0.02 * math.cos(theta[-1]), abs=1e-3)
 
 
 def test_lock_level_holds_the_beam_at_zero():
