@@ -68,7 +68,7 @@ from sitl.environment.plate import Plate, load_plate_params, plate_step, plate_s
 from sitl.environment.wind import Wind, load_wind_params, wind_step, wind_velocity
 from sitl.physics import layout as L
 from sitl.physics.dynamics import beam_pitch
-from sitl.physics.plant import Plant, plant_tick
+from sitl.physics.plant import Plant, plant_outputs, plant_tick
 from sitl.physics.quaternion import euler
 from sitl.physics.vehicle import VEHICLE_FILES, load_vehicle
 from sitl.sensors.imu import Imu, imu_sample, load_imu_params
@@ -334,6 +334,8 @@ class World:
         x[L.X_RATE : L.X_RATE + 3] = 0.0
         if rotor_speed is not None:
             x[L.X_OMEGA : L.X_OMEGA + self.n_rotors] = rotor_speed
+        pl = self.plant
+        plant_outputs(x, pl.throttle, pl.p, pl.g, pl.a, pl.b, False)  # no finite-difference kick
 
     # --- environment knobs ---------------------------------------------------------------------
 
