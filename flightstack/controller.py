@@ -56,6 +56,14 @@ from flightstack.types import (
 )
 
 N_ROTORS = {"quad": 4, "seesaw": 2, "single-rotor": 1}
+
+
+def _hub_positions(vehicle: str, arm: float) -> tuple[tuple[float, float], ...]:
+    """Rotor hubs (x, y) in body FRD: quad X in ArduCopter order, rig rotors on the beam's x axis."""
+    if vehicle == "quad":
+        a = arm / 2**0.5
+        return ((a, a), (-a, -a), (a, -a), (-a, a))
+    return ((arm, 0.0), (-arm, 0.0))[: N_ROTORS[vehicle]]
 _ZERO3 = (0.0, 0.0, 0.0)
 
 
@@ -81,7 +89,9 @@ class FastPath(NamedTuple):
     targets: np.ndarray  # (n_rotors,) N
     base: np.ndarray  # (n_rotors,) N, the bypass operating thrust
     sos: np.ndarray  # (n_sections, 6)
-    zi: np.ndarray  # (n_rotors, n_sections, 2)
+    zi: np.ndarray  # (n_rotors, n_sections, 2) load-cell filter state
+    zr: np.ndarray  # (n_rotors, n_sections, 2) state of the twin filter on the thrust target
+    inertial: np.ndarray  # (n_rotors,) N, the moving mass's inertial force, added to each reading
     throttle: np.ndarray  # (n_rotors,) last output
 
 
@@ -99,6 +109,7 @@ class FlightController:
         self._targets = np.zeros(n)
         self._base = np.zeros(n)
         self._throttle = np.zeros(n)
+        self._inertial = np.zeros(n)
         self._vbus: float | None = None
         self._armed = False
         self._imu: ImuSample | None = None
@@ -142,12 +153,15 @@ class FlightController:
         )
         self._mix = (p["MIX_ARM"], p["MIX_YAW_K"], p["MIX_T_MIN"], p["MIX_T_MAX"])
         self._rig_x = (p["MIX_ARM"], -p["MIX_ARM"])[:n]
+        self._hubs = _hub_positions(self.vehicle, p["MIX_ARM"])
+        self._cell_mass = p["TFB_CELL_MASS"]
         self._kf.set_noise(p["EST_MOC_STD"], p["EST_ACC_STD"])
 
     def _design_filter(self) -> None:
-        """(Re)design the Butterworth; each rotor's filter restarts at its current output (no bump)."""
+        """(Re)design the Butterworth; each rotor's filters restart at their current outputs (no bump)."""
         sos = butterworth.design(self.params["TFB_FILT_ORD"], self.params["TFB_FILT_HZ"], scheduler.LOADCELL_HZ)
         self._zi = np.stack([butterworth.steady_state(sos, m) for m in self._tfb_state[:, tl.S_MEAS]])
+        self._zr = np.stack([butterworth.steady_state(sos, m) for m in self._tfb_state[:, tl.S_REF]])
         self._sos = sos
 
     def _on_param(self, name: str, value: float) -> None:
@@ -162,9 +176,25 @@ class FlightController:
 
     # -- inputs ----------------------------------------------------------------------------------
     def on_imu(self, s: ImuSample) -> None:
-        self._imu = s
+        prev, self._imu = self._imu, s
+        if prev is not None and s.t_us > prev.t_us:
+            self._inertial_force(prev, s)
         if self.vehicle == "quad" and self._kf.t_us is not None:
             self._kf.propagate(s.t_us, (s.roll, s.pitch, s.yaw), s.accel, self._pos_lim.gravity)
+
+    def _inertial_force(self, prev: ImuSample, s: ImuSample) -> None:
+        """Each cell reads T - m (f_axial - g) once tared at rest, f_axial being the specific force
+        along the rotor axis at its hub: the body's (from the IMU) plus the angular acceleration
+        (from successive gyro samples) times the hub's lever arm. Adding m (f_axial - g) back gives
+        the rotor's thrust; without it the loop would take the airframe's own rotational
+        acceleration for a thrust error and feed it back (a destabilising coupling)."""
+        dt = (s.t_us - prev.t_us) * 1e-6
+        ax = (s.rates[0] - prev.rates[0]) / dt
+        ay = (s.rates[1] - prev.rates[1]) / dt
+        lin = -s.accel[2] - self._pos_lim.gravity
+        m = self._cell_mass
+        for i, (x, y) in enumerate(self._hubs):
+            self._inertial[i] = m * (lin + ay * x - ax * y)
 
     def on_mocap(self, s: MocapSample) -> None:
         if self.vehicle != "quad":
@@ -186,7 +216,10 @@ class FlightController:
         if len(s.thrust) != self.n_rotors:
             raise ValueError(f"load-cell sample has {len(s.thrust)} rotors, vehicle has {self.n_rotors}")
         for i, thrust in enumerate(s.thrust):
-            tl.loadcell_update(self._tfb_state[i], self._sos, self._zi[i], thrust, float(scheduler.LOADCELL_HZ))
+            tl.loadcell_update(
+                self._tfb_state[i], self._sos, self._zi[i], self._zr[i], thrust + self._inertial[i],
+                float(scheduler.LOADCELL_HZ),
+            )
 
     # -- commands --------------------------------------------------------------------------------
     @property
@@ -292,7 +325,7 @@ class FlightController:
     def fast(self) -> FastPath:
         return FastPath(
             self._tfb_state, self._tfb_params, self._enabled, self._targets, self._base, self._sos, self._zi,
-            self._throttle,
+            self._zr, self._inertial, self._throttle,
         )
 
     @property

@@ -35,9 +35,9 @@ Supervisor = Callable[[int, FlightController], None]
 
 
 @njit(cache=True)
-def run_frame(kernel, st, p, enabled, targets, base, sos, zi, throttle, loadcell, t0_us, n_ticks, tick_us, thrust_div, fs, counts):
+def run_frame(kernel, st, p, enabled, targets, base, sos, zi, zr, inertial, throttle, loadcell, t0_us, n_ticks, tick_us, thrust_div, fs, counts):
     """n_ticks base ticks from t0_us: thrust loops every thrust_div-th tick, then the world tick;
-    each new load-cell round is filtered as it arrives. Updates throttle, st, zi and counts in place."""
+    each new load-cell round, with the moving mass's inertial force added back, is filtered as it arrives. Updates throttle, st, zi, zr and counts in place."""
     n = throttle.shape[0]
     dt = thrust_div * tick_us * 1e-6
     for k in range(n_ticks):
@@ -48,7 +48,7 @@ def run_frame(kernel, st, p, enabled, targets, base, sos, zi, throttle, loadcell
             counts[0] += 1
         if world_tick(kernel, throttle, t, loadcell):
             for i in range(n):
-                loadcell_update(st[i], sos, zi[i], loadcell[i], fs)
+                loadcell_update(st[i], sos, zi[i], zr[i], loadcell[i] + inertial[i], fs)
             counts[1] += 1
 
 
@@ -84,7 +84,7 @@ class Lockstep:
         fc.outer_step(t)
         f = fc.fast
         run_frame(
-            w.kernel, f.state, f.params, f.enabled, f.targets, f.base, f.sos, f.zi, f.throttle, self._loadcell,
+            w.kernel, f.state, f.params, f.enabled, f.targets, f.base, f.sos, f.zi, f.zr, f.inertial, f.throttle, self._loadcell,
             t, scheduler.OUTER_DIV, scheduler.BASE_TICK_US, scheduler.THRUST_DIV, float(scheduler.LOADCELL_HZ),
             self.counts,
         )

@@ -1,11 +1,17 @@
 """Per-rotor thrust loop (500 Hz) on the filtered load-cell thrust, and its bypass.
 
 Closed loop (TFB on), per rotor:
-    u = ff(T*) + Kp (T* - Tf) + I - Kd dTf/dt,       I += Ki (T* - Tf) dt
+    e = Rf - Tf,   u = ff(T*) + Kp e + I + Kd de/dt,   I += Ki e dt
 with Tf the Butterworth-filtered load-cell thrust (updated at the 320 Hz ADC rate and held in
 between, so the motor command is over-sampled as in the paper), ff the static thrust map
-(thrust_map.py), derivative on the measurement (a set-point step gives no derivative kick), the
-integrator clamped to +/-IMAX and frozen while the output saturates in the error's direction.
+(thrust_map.py), and Rf the thrust target passed through the same Butterworth filter at the same
+instants. Two degrees of freedom: the feed-forward carries every commanded change at once, and the
+feedback compares like with like (target and measurement equally filtered), so it acts only on the
+thrust the rotor fails to make (inflow, VRS, ground effect, lost efficiency), not against the
+filter's own lag on commanded changes; and no unfiltered signal reaches the D term, so a set-point
+step gives no derivative kick. The integrator is clamped to +/-IMAX and frozen while the output
+saturates in the error's direction; the reference filter is fed the target limited to the thrust
+the output limits allow (through the static map).
 
 Bypass (TFB off, the paper's "classic RPM controller"): a linear gain stage around the operating
 thrust T0 (the base thrust the outer loop commands per rotor, floored at OP_MIN):
@@ -33,7 +39,7 @@ import numpy as np
 from numba import njit
 
 from flightstack.control.butterworth import sos_step
-from flightstack.control.thrust_map import throttle_for_thrust, throttle_slope
+from flightstack.control.thrust_map import throttle_for_thrust, throttle_slope, thrust_for_throttle
 
 # one rotor's state row
 S_I = 0  # integrator, throttle units
@@ -42,8 +48,10 @@ S_RATE = 2  # its rate of change between ADC samples, N/s
 S_MODE = 3  # mode used at the last step: 1 thrust feedback, 0 bypass
 S_OFFS = 4  # bypass handover offset, throttle units
 S_OUT = 5  # last throttle output
-S_TARGET = 6  # last thrust target, N (for logging)
-N_STATE = 7
+S_TARGET = 6  # last thrust target within what the output limits allow, N (the reference filter's input)
+S_REF = 7  # the target through the load-cell filter, N
+S_REF_RATE = 8  # its rate of change between ADC samples, N/s
+N_STATE = 9
 
 # the shared parameter array
 P_KP = 0  # 1/N
@@ -87,11 +95,20 @@ def feed_forward(thrust, p):
 
 
 @njit(cache=True)
-def loadcell_update(st, sos, zi, thrust, fs):
-    """A new load-cell sample (N) through the Butterworth filter; holds Tf and dTf/dt in `st`."""
+def _thrust_at(throttle, p):
+    return thrust_for_throttle(throttle, p[P_KT], p[P_KQ], p[P_LAM], p[P_RES], p[P_VBUS])
+
+
+@njit(cache=True)
+def loadcell_update(st, sos, zi, zr, thrust, fs):
+    """A new load-cell sample (N) through the Butterworth filter (state zi), and the current target
+    through its twin (state zr); holds both outputs and their rates in `st`."""
     y = sos_step(sos, zi, thrust)
     st[S_RATE] = (y - st[S_MEAS]) * fs
     st[S_MEAS] = y
+    r = sos_step(sos, zr, st[S_TARGET])
+    st[S_REF_RATE] = (r - st[S_REF]) * fs
+    st[S_REF] = r
     return y
 
 
@@ -101,18 +118,22 @@ def thrust_step(st, p, enabled, target, base, dt):
 
     enabled: 1.0 thrust feedback, 0.0 bypass; target: thrust target N; base: the per-rotor
     operating (base) thrust N of the outer loop, used by the bypass."""
-    st[S_TARGET] = target
+    ff = feed_forward(target, p)
+    omin = p[P_OMIN]
+    omax = p[P_OMAX]
+    # the reference model follows what the rotor can make within the output limits, so a target
+    # beyond them neither winds up the error nor leaves a tail when it comes back
+    reachable = _clip(ff, omin, omax)
+    st[S_TARGET] = target if reachable == ff else _thrust_at(reachable, p)
     if p[P_ARMED] < 0.5:
         st[S_I] = 0.0
         st[S_OFFS] = 0.0
         st[S_OUT] = 0.0
         st[S_MODE] = enabled
         return 0.0
-    omin = p[P_OMIN]
-    omax = p[P_OMAX]
     if enabled > 0.5:
-        e = target - st[S_MEAS]
-        pd = feed_forward(target, p) + p[P_KP] * e - p[P_KD] * st[S_RATE]
+        e = st[S_REF] - st[S_MEAS]
+        pd = ff + p[P_KP] * e + p[P_KD] * (st[S_REF_RATE] - st[S_RATE])
         imax = p[P_IMAX]
         if st[S_MODE] < 0.5:
             st[S_I] = _clip(st[S_OUT] - pd, -imax, imax)

@@ -22,17 +22,22 @@ def _f(name: str, unit: str, lo: float, hi: float, default: float, text: str) ->
 
 
 DEFS: tuple[ParamDef, ...] = (
-    # thrust loop (500 Hz, per rotor) and bypass
+    # thrust loop (500 Hz, per rotor) and bypass. Gains for this motor/rotor on every vehicle: the
+    # plant gain dT/du is 2.5-5.3 N per unit throttle over 0.4-1.5 N per rotor, the motor time constant
+    # ~45 ms, the 2 Hz Butterworth lags 90 deg at 12.6 rad/s; the derivative (on the filtered
+    # measurement) buys back that lag: crossover 6-8.5 rad/s, phase margin 42-50 deg, peak
+    # sensitivity < 1.55 over that range (linear analysis, 4 ms sample/hold delay).
     ParamDef("TFB_ENABLE", I, "", 0, 1, 1, "1: load-cell thrust feedback; 0: bypass (classic RPM controller)"),
-    _f("TFB_KP", "1/N", 0.0, 2.0, 0.0, "thrust loop proportional gain, throttle per N of thrust error"),
-    _f("TFB_KI", "1/(N s)", 0.0, 20.0, 0.5, "thrust loop integral gain"),
-    _f("TFB_KD", "s/N", 0.0, 0.5, 0.0, "thrust loop derivative gain, on the filtered measured thrust"),
-    _f("TFB_IMAX", "", 0.0, 1.0, 0.3, "thrust loop integrator limit, throttle"),
+    _f("TFB_KP", "1/N", 0.0, 2.0, 0.12, "thrust loop proportional gain, throttle per N of thrust error"),
+    _f("TFB_KI", "1/(N s)", 0.0, 20.0, 3.0, "thrust loop integral gain"),
+    _f("TFB_KD", "s/N", 0.0, 0.5, 0.02, "thrust loop derivative gain, on the filtered measured thrust"),
+    _f("TFB_IMAX", "", 0.0, 1.0, 0.25, "thrust loop integrator limit, throttle"),
     _f("TFB_OUT_MIN", "", 0.0, 1.0, 0.0, "thrust loop output lower limit, throttle"),
     _f("TFB_OUT_MAX", "", 0.0, 1.0, 1.0, "thrust loop output upper limit, throttle"),
     _f("TFB_FILT_HZ", "Hz", 0.1, 150.0, 2.0, "Butterworth cut-off on the 320 Hz load-cell thrust (paper: 2 Hz)"),
     ParamDef("TFB_FILT_ORD", I, "", 1, 8, 2, "Butterworth filter order"),
     _f("TFB_XFADE", "s", 0.01, 10.0, 0.5, "time constant over which a switch to bypass fades out the loop's correction"),
+    _f("TFB_CELL_MASS", "kg", 0.0, 0.5, 0.035, "mass each load cell carries (motor, propeller, mount), weighed; its inertial force is removed from the reading with the IMU"),
     _f("TFB_OP_MIN", "N", 0.01, 10.0, 0.1, "lowest operating thrust at which the bypass gain is linearised"),
     # identification of motor + rotor for the static thrust map: the 2204 2300 KV motor with a 5 x 4
     # inch propeller on a 3S pack, as a bench test reports it (static thrust/torque stand, Kv and

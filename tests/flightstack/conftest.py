@@ -8,9 +8,12 @@ import pytest
 from flightstack import scheduler
 from flightstack.control import butterworth
 from flightstack.control import thrust_loop as tl
+from flightstack.params.defs import make_param_table
 
-# a 60 g-class rotor: kT, kQ, lambda, R, bus voltage; rotor inertia for the motor time constant
-MOTOR = dict(kt=1.5e-6, kq=2.0e-8, lam=4.0e-3, res=0.1, vbus=7.4, inertia=5e-6)
+# the rigs' 2204 motor with a 5-inch propeller on 3S (the values of sitl/config/motor.toml and
+# rotor.toml); the rotor inertia sets the motor time constant (~45 ms at 0.6 N)
+MOTOR = dict(kt=8.07e-7, kq=7.34e-9, lam=4.152e-3, res=0.12, vbus=11.4, inertia=7.0e-6)
+DEFAULTS = make_param_table("seesaw")
 
 
 class RotorPlant:
@@ -37,9 +40,11 @@ class RotorPlant:
 
 
 def thrust_params(**over: float) -> np.ndarray:
+    """The thrust loop's parameter array: the default gains, this plant's motor as identification."""
     p = np.zeros(tl.N_PARAM)
     vals = {
-        tl.P_KP: 0.05, tl.P_KI: 1.0, tl.P_KD: 0.0, tl.P_IMAX: 0.3, tl.P_OMIN: 0.0, tl.P_OMAX: 1.0,
+        tl.P_KP: DEFAULTS["TFB_KP"], tl.P_KI: DEFAULTS["TFB_KI"], tl.P_KD: DEFAULTS["TFB_KD"],
+        tl.P_IMAX: DEFAULTS["TFB_IMAX"], tl.P_OMIN: 0.0, tl.P_OMAX: 1.0,
         tl.P_KT: MOTOR["kt"], tl.P_KQ: MOTOR["kq"], tl.P_LAM: MOTOR["lam"], tl.P_RES: MOTOR["res"],
         tl.P_VBUS: MOTOR["vbus"], tl.P_XFADE: 0.5, tl.P_OPMIN: 0.1, tl.P_ARMED: 1.0,
     }
@@ -59,8 +64,9 @@ class ThrustRig:
         self.plant = plant
         self.sos = butterworth.design(order, cutoff, scheduler.LOADCELL_HZ)
         self.zi = butterworth.steady_state(self.sos, plant.thrust())
+        self.zr = butterworth.steady_state(self.sos, plant.thrust())
         self.st = tl.new_state(1)[0]
-        self.st[tl.S_MEAS] = plant.thrust()
+        self.st[tl.S_MEAS] = self.st[tl.S_REF] = self.st[tl.S_TARGET] = plant.thrust()
         self.tick_n = 0
         self.u = 0.0
 
@@ -74,7 +80,7 @@ class ThrustRig:
             self.tick_n += 1
             t_next = self.tick_n * scheduler.BASE_TICK_US
             while scheduler.sample_time_us(self.plant.k_cell, scheduler.LOADCELL_HZ) <= t_next:
-                tl.loadcell_update(self.st, self.sos, self.zi, self.plant.thrust(), float(scheduler.LOADCELL_HZ))
+                tl.loadcell_update(self.st, self.sos, self.zi, self.zr, self.plant.thrust(), float(scheduler.LOADCELL_HZ))
                 self.plant.k_cell += 1
             out["u"][j] = self.u
             out["thrust"][j] = self.plant.thrust()

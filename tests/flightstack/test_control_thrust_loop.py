@@ -10,7 +10,7 @@ from flightstack.control.thrust_map import throttle_for_thrust, thrust_for_throt
 
 from .conftest import MOTOR
 
-T0 = 0.6  # N, a 60 g rotor (the paper's dual see-saw)
+T0 = 0.59  # N, a 60 g rotor (the paper's dual see-saw)
 
 
 def test_static_map_inverts_the_calm_air_model(thrust_rig):
@@ -25,27 +25,36 @@ def test_static_map_inverts_the_calm_air_model(thrust_rig):
 
 
 def test_step_response(thrust_rig):
-    """Target step 0.6 -> 0.8 N with the motor efficiency 10 % below the map, so feedback must act:
-    within 1.5 s the measured (true) thrust is within 2 % of the target; overshoot under 10 %."""
+    """Target step 0.59 -> 0.8 N with the motor efficiency 10 % below the map, so feedback must act:
+    within 0.6 s the rotor's thrust is within 2 % of the target; overshoot under 5 % (default gains)."""
     rig = thrust_rig(efficiency=0.9, thrust0=T0 * 0.9)
     rig.run(4.0, target=T0, base=T0)  # settle
     out = rig.run(3.0, target=0.8, base=0.8)
     t = np.arange(len(out["thrust"])) * 1e-3
     err = np.abs(out["thrust"] - 0.8) / 0.8
-    assert np.all(err[t >= 1.5] < 0.02)
-    assert out["thrust"].max() < 0.8 * 1.10
+    assert np.all(err[t >= 0.6] < 0.02)
+    assert out["thrust"].max() < 0.8 * 1.05
 
 
-def test_derivative_acts_on_measurement_not_error(thrust_rig):
-    """A target step with KD on: the first output moves by exactly ff + Kp * step (no kick)."""
+def test_setpoint_step_gives_no_kick(thrust_rig):
+    """A target step moves the next output by exactly the feed-forward change: the P and D terms see
+    the target only through the same Butterworth as the measurement, so neither kicks."""
     rig = thrust_rig(thrust0=T0, KD=0.1)
     rig.run(1.0, target=T0, base=T0)
     u_before = rig.u
-    i_before = rig.st[tl.S_I]
     out = rig.run(0.002, target=T0 + 0.2, base=T0)
-    expected = tl.feed_forward(T0 + 0.2, rig.p) + 0.05 * (T0 + 0.2 - rig.st[tl.S_MEAS]) + i_before - 0.1 * rig.st[tl.S_RATE]
-    assert out["u"][0] == pytest.approx(expected, abs=1e-12)
-    assert abs(out["u"][0] - u_before - (tl.feed_forward(T0 + 0.2, rig.p) - tl.feed_forward(T0, rig.p))) < 0.05 * 0.2 + 1e-3
+    ff_step = tl.feed_forward(T0 + 0.2, rig.p) - tl.feed_forward(T0, rig.p)
+    assert out["u"][0] - u_before == pytest.approx(ff_step, abs=1e-6)
+
+
+def test_derivative_acts_on_the_filtered_thrust(thrust_rig):
+    """The D term is -Kd times the filtered thrust's rate (at a steady target)."""
+    rig = thrust_rig(thrust0=T0, KD=0.1, KP=0.0, KI=0.0)
+    rig.run(1.0, target=T0, base=T0)
+    rig.st[tl.S_RATE] += 0.5
+    u = tl.thrust_step(rig.st, rig.p, 1.0, T0, T0, 0.002)
+    expected = tl.feed_forward(T0, rig.p) + rig.st[tl.S_I] + 0.1 * (rig.st[tl.S_REF_RATE] - rig.st[tl.S_RATE])
+    assert u == pytest.approx(expected, abs=1e-12)
 
 
 def test_integrator_limit(thrust_rig):
@@ -91,8 +100,9 @@ def test_bypass_gain_equals_closed_loop_steady_state_gain(thrust_rig):
 
 
 def test_thirty_percent_efficiency_loss(thrust_rig):
-    """Sudden 30 % loss of rotor efficiency at T0: thrust feedback is back within 5 % of the target
-    in 2.5 s and within 1 % after 5 s; the bypass stays about 30 % short."""
+    """Sudden 30 % loss of rotor efficiency at T0 (default gains): thrust feedback is back within 5 %
+    of the target in 0.8 s and within 1 % in 1.5 s, overshooting by less than 10 %; the bypass stays
+    30 % short."""
     results = {}
     for enabled in (1.0, 0.0):
         rig = thrust_rig(thrust0=T0)
@@ -102,8 +112,9 @@ def test_thirty_percent_efficiency_loss(thrust_rig):
     t = np.arange(len(results[1.0])) * 1e-3
     tfb = results[1.0]
     assert tfb.min() < 0.75 * T0  # the loss is real
-    assert np.all(np.abs(tfb[t >= 2.5] - T0) / T0 < 0.05)
-    assert np.all(np.abs(tfb[t >= 5.0] - T0) / T0 < 0.01)
+    assert np.all(np.abs(tfb[t >= 0.8] - T0) / T0 < 0.05)
+    assert np.all(np.abs(tfb[t >= 1.5] - T0) / T0 < 0.01)
+    assert tfb.max() < 1.10 * T0
     assert results[0.0][-1] == pytest.approx(0.7 * T0, rel=0.02)
 
 

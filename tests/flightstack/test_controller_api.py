@@ -46,7 +46,8 @@ def test_hover_targets_are_the_feed_forward_and_disarm_zeroes():
     np.testing.assert_allclose(out.thrust, 0.6 * G / 4, rtol=1e-9)
     assert fc.signals.pos_error == (0.0, 0.0, 0.0)
     cmd = fc.thrust_step(10_000)
-    np.testing.assert_allclose(cmd.throttle, tl.feed_forward(0.6 * G / 4, fc.fast.params) + 0.03 * 0.6 * G / 4, rtol=1e-12)
+    # no load-cell round yet: the feedback terms are zero and the feed-forward alone drives the motors
+    np.testing.assert_allclose(cmd.throttle, tl.feed_forward(0.6 * G / 4, fc.fast.params), rtol=1e-12)
     fc.set_armed(False)
     assert fc.thrust_step(12_000).throttle == (0.0,) * 4
     assert np.all(fc.fast.state[:, tl.S_I] == 0.0)

@@ -1,0 +1,60 @@
+"""Closed-loop benchmark: the quad holding position over the fan at full throttle, 60 simulated s.
+
+All sensors and loops on, physics at 1 kHz, thrust loops at 500 Hz, outer loops at 100 Hz, on one
+core. Prints the hold error and, on its last line, `rtf=<simulated s per wall s>`. The first second
+is run untimed so numba's compile/cache load is not counted.
+
+    python bench/closed_loop.py [--seconds 60] [--seed 1] [--tfb 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from flightstack.controller import FlightController
+from flightstack.params.defs import make_param_table
+from flightstack.types import PositionSetpoint
+from sitl.lockstep import Lockstep
+from sitl.world import World
+
+HOLD = (0.0, 0.0, -1.0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--tfb", type=int, choices=(0, 1), default=1)
+    a = ap.parse_args()
+
+    params = make_param_table("quad")
+    params.set("TFB_ENABLE", a.tfb)
+    world = World("quad", seed=a.seed)
+    fc = FlightController("quad", params)
+    r = Lockstep(world, fc)
+    fc.set_position_setpoint(PositionSetpoint(0, HOLD))
+    fc.set_armed(True)
+    r.run_until(1_000_000)  # warm-up: compile / load the numba cache, leave the ground
+    world.set_fan_placement("below-quad")
+    world.set_fan_throttle(100.0)
+
+    end = r.t_us + int(a.seconds * 1e6)
+    errs = []
+    wall = time.perf_counter()
+    while r.t_us < end:
+        r.step_frame()
+        if r.frames % 10 == 0:
+            errs.append(world.truth().position)
+    wall = time.perf_counter() - wall
+    err = np.linalg.norm(np.array(errs) - np.array(HOLD), axis=1)
+    print(f"quad over the fan at 100 %, TFB_ENABLE={a.tfb}, {a.seconds:g} s simulated in {wall:.2f} s wall")
+    print(f"position error: mean {err.mean() * 100:.2f} cm, rms {np.sqrt(np.mean(err**2)) * 100:.2f} cm, max {err.max() * 100:.2f} cm")
+    print(f"per frame: {wall / (a.seconds * 100) * 1e6:.1f} us")
+    print(f"rtf={a.seconds / wall:.1f}")
+
+
+if __name__ == "__main__":
+    main()

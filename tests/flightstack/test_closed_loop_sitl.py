@@ -1,0 +1,73 @@
+"""Closed loop in the SITL world: take-off and position hold, rigs holding level, fan under a rotor."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from flightstack.controller import FlightController
+from flightstack.params.defs import make_param_table
+from flightstack.types import AttitudeSetpoint, PositionSetpoint
+from sitl.lockstep import Lockstep
+from sitl.world import World
+
+HOLD = (0.0, 0.0, -1.0)
+
+
+def run(r: Lockstep, seconds: float, probe) -> np.ndarray:
+    out = []
+    end = r.t_us + int(seconds * 1e6)
+    while r.t_us < end:
+        r.step_frame()
+        out.append(probe(r.world.truth()))
+    return np.array(out)
+
+
+def test_quad_takes_off_and_holds_position_within_1_cm_rms():
+    world = World("quad", seed=11)
+    fc = FlightController("quad", make_param_table("quad"))
+    r = Lockstep(world, fc)
+    start = world.truth().position
+    assert start[2] > -0.2  # on the ground
+    fc.set_position_setpoint(PositionSetpoint(0, HOLD))
+    fc.set_armed(True)
+    run(r, 8.0, lambda s: s.position)  # take off and settle
+    pos = run(r, 10.0, lambda s: s.position)
+    err = np.linalg.norm(pos - np.array(HOLD), axis=1)
+    rms = float(np.sqrt(np.mean(err**2)))
+    print(f"quad hold: rms {rms * 100:.3f} cm, max {err.max() * 100:.3f} cm")
+    assert rms < 0.01
+
+
+def seesaw(seed: int, tfb: int) -> tuple[Lockstep, FlightController]:
+    world = World("seesaw", seed=seed)
+    params = make_param_table("seesaw")
+    params.set("TFB_ENABLE", tfb)
+    fc = FlightController("seesaw", params)
+    fc.set_attitude_setpoint(AttitudeSetpoint(0, 0.0, 0.0, 0.0, params["ATT_THR_DEF"]))
+    fc.set_armed(True)
+    return Lockstep(world, fc), fc
+
+
+def test_seesaw_holds_level_within_half_a_degree():
+    r, _ = seesaw(5, 1)
+    run(r, 6.0, lambda s: s.pitch)
+    pitch = run(r, 10.0, lambda s: s.pitch)
+    print(f"see-saw calm: max |pitch| {math.degrees(np.abs(pitch).max()):.3f} deg")
+    assert np.abs(pitch).max() < math.radians(0.5)
+
+
+def test_seesaw_fan_full_throttle_under_one_rotor():
+    """Thrust feedback keeps the beam within the paper's +/-10 deg with the fan at 100 % under rotor 0.
+    The bypass is flown under identical conditions and reported, not asserted."""
+    peaks = {}
+    for tfb in (1, 0):
+        r, _ = seesaw(6, tfb)
+        run(r, 4.0, lambda s: s.pitch)
+        r.world.set_fan_placement("below-rotor0")
+        r.world.set_fan_throttle(100.0)
+        pitch = run(r, 12.0, lambda s: s.pitch)
+        peaks[tfb] = math.degrees(np.abs(pitch).max())
+    print(f"see-saw fan 100 %: thrust feedback max |pitch| {peaks[1]:.2f} deg, bypass {peaks[0]:.2f} deg")
+    assert peaks[1] < 10.0
