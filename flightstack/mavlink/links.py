@@ -1,5 +1,9 @@
 """The vehicle's MAVLink links: any pymavlink connection string, MAVLink 2, optionally signed.
 
+On UDP every datagram carries whole frames, so a frame cut off at the end of a datagram is junk:
+it is dropped with the datagram instead of swallowing the start of the next one (a stream link,
+TCP or serial, keeps pymavlink's byte-stream parsing).
+
 pymavlink picks its wire protocol from the MAVLINK20 environment variable when a connection is
 made, so it is set here before the first one: the vehicle speaks MAVLink 2 only.
 """
@@ -11,6 +15,7 @@ import os
 os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil  # noqa: E402  (after MAVLINK20, which pymavlink reads)
+from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
 
 from flightstack.mavlink.signing import allow_unsigned, make_checker  # noqa: E402
 
@@ -29,6 +34,7 @@ class Link:
         except Exception as e:  # pymavlink raises bare exceptions for bad URLs and busy ports
             raise ValueError(f"--mavlink {url}: cannot open ({e})") from None
         self.conn.mav.robust_parsing = True
+        self._datagrams = isinstance(self.conn, mavutil.mavudp)
 
     def enable_signing(self, key: bytes, stream_timestamps: dict) -> None:
         self.conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=allow_unsigned, link_id=self.link_id)
@@ -37,6 +43,8 @@ class Link:
 
     def receive(self) -> list:
         """Every message waiting on this link (parsed; bad data dropped)."""
+        if self._datagrams:
+            return self._receive_datagrams()
         out = []
         while True:
             try:
@@ -47,6 +55,21 @@ class Link:
                 break
             if msg.get_type() != "BAD_DATA":
                 out.append(msg)
+        return out
+
+    def _receive_datagrams(self) -> list:
+        out = []
+        parser = self.conn.mav
+        while True:
+            try:
+                data = self.conn.recv()
+            except OSError:
+                break
+            if not data:
+                break
+            out.extend(m for m in parser.parse_buffer(data) or () if m.get_type() != "BAD_DATA")
+            parser.buf, parser.buf_index = bytearray(), 0  # drop a frame cut off by the datagram's end
+            parser.expected_length = mav.HEADER_LEN_V1 + 2
         return out
 
     def send(self, msg) -> bytes:

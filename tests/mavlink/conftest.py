@@ -110,11 +110,24 @@ def gcs():
 
 
 @pytest.fixture
-def fake_vehicle(gcs, tmp_path):
-    v = FakeVehicle([gcs.url], log_dir=str(tmp_path))
-    gcs.wait_vehicle(timeout=10)
-    yield v
-    v.stop()
+def make_fake_vehicle(gcs, tmp_path):
+    """A fake vehicle talking to `gcs`, with extra Sitl options; stopped after the test."""
+    started: list[FakeVehicle] = []
+
+    def make(**kw) -> FakeVehicle:
+        v = FakeVehicle([gcs.url], log_dir=str(tmp_path), **kw)
+        started.append(v)
+        gcs.wait_vehicle(timeout=10)
+        return v
+
+    yield make
+    for v in started:
+        v.stop()
+
+
+@pytest.fixture
+def fake_vehicle(make_fake_vehicle):
+    return make_fake_vehicle()
 
 
 class SitlProcess:

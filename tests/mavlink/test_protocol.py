@@ -1,0 +1,177 @@
+"""The MAVLink endpoint against a pymavlink ground station, over loopback UDP, on the fake vehicle:
+parameters, commands, missions, streams, time sync, FTP and the SIM_ schedule announcements."""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink import mavutil
+
+MAV = mavutil.mavlink
+
+
+def test_parameters_read_set_and_refuse(fake_vehicle, gcs):
+    v = gcs.param("TFB_ENABLE")
+    assert (v.get_type(), v.param_value, v.param_type) == ("PARAM_VALUE", 1.0, MAV.MAV_PARAM_TYPE_INT32)
+    # MAVProxy sends REAL32 for an integer parameter: accepted, echoed in the parameter's own type
+    v = gcs.set_param("TFB_ENABLE", 0)
+    assert (v.param_value, v.param_type) == (0.0, MAV.MAV_PARAM_TYPE_INT32)
+    assert fake_vehicle.params["TFB_ENABLE"] == 0
+    for bad in (5.0, math.nan, 0.5):
+        e = gcs.set_param("TFB_ENABLE", bad)
+        assert (e.get_type(), e.error) == ("PARAM_ERROR", MAV.MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE)
+        echo = gcs.wait("PARAM_VALUE", lambda m: m.param_id == "TFB_ENABLE")
+        assert echo.param_value == 0.0
+    assert fake_vehicle.params["TFB_ENABLE"] == 0
+    assert "TFB_ENABLE" in gcs.wait("STATUSTEXT", lambda m: "refused" in m.text).text
+    e = gcs.param("NO_SUCH_PARAM")
+    assert (e.get_type(), e.error) == ("PARAM_ERROR", MAV.MAV_PARAM_ERROR_DOES_NOT_EXIST)
+    e = gcs.set_param("NO_SUCH_PARAM", 1.0)
+    assert (e.get_type(), e.error) == ("PARAM_ERROR", MAV.MAV_PARAM_ERROR_DOES_NOT_EXIST)
+
+
+def test_parameter_list_is_complete_and_consistent(fake_vehicle, gcs):
+    gcs.mav.param_request_list_send(1, 1)
+    seen = {}
+    n = len(fake_vehicle.params)
+    while len(seen) < n:
+        m = gcs.wait("PARAM_VALUE")
+        assert m.param_count == n
+        seen[m.param_index] = m.param_id
+    assert sorted(seen) == list(range(n))
+    assert [seen[i] for i in range(n)] == fake_vehicle.params.names()
+    gcs.mav.param_request_read_send(1, 1, b"", 3)
+    assert gcs.wait("PARAM_VALUE", lambda m: m.param_index == 3).param_id == seen[3]
+
+
+def test_every_command_is_acknowledged(fake_vehicle, gcs):
+    assert gcs.command(MAV.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES).result == MAV.MAV_RESULT_ACCEPTED
+    caps = gcs.wait("AUTOPILOT_VERSION").capabilities
+    for bit in ("MISSION_INT", "COMMAND_INT", "PARAM_FLOAT", "MAVLINK2", "PARAM_ENCODE_C_CAST"):
+        assert caps & getattr(MAV, f"MAV_PROTOCOL_CAPABILITY_{bit}")
+    assert not caps & MAV.MAV_PROTOCOL_CAPABILITY_FTP
+    assert gcs.command(MAV.MAV_CMD_GET_HOME_POSITION).result == MAV.MAV_RESULT_ACCEPTED
+    home = gcs.wait("HOME_POSITION")
+    assert (home.latitude, home.longitude) == (473977420, 85455940)
+    assert gcs.command(MAV.MAV_CMD_DO_MOTOR_TEST).result == MAV.MAV_RESULT_UNSUPPORTED
+    assert gcs.command(MAV.MAV_CMD_DO_SET_MODE, 1, 42).result == MAV.MAV_RESULT_DENIED
+    assert gcs.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 7).result == MAV.MAV_RESULT_DENIED
+    assert gcs.command(MAV.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 6, 1.0).result == MAV.MAV_RESULT_DENIED  # not GUIDED
+    assert gcs.command(MAV.MAV_CMD_DO_SET_MODE, 1, 3).result == MAV.MAV_RESULT_ACCEPTED  # AUTO, disarmed
+    ack = gcs.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert ack.result == MAV.MAV_RESULT_TEMPORARILY_REJECTED  # AUTO does not arm, as ArduCopter
+    assert "PreArm" in gcs.wait("STATUSTEXT", lambda m: "PreArm" in m.text).text
+    assert not fake_vehicle.fc.armed
+
+
+def test_guided_takeoff_land_and_auto_disarm(fake_vehicle, gcs):
+    assert gcs.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4).result == MAV.MAV_RESULT_ACCEPTED
+    assert gcs.wait("HEARTBEAT", lambda m: m.custom_mode == 4).base_mode & MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    assert gcs.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == MAV.MAV_RESULT_ACCEPTED
+    gcs.wait("HEARTBEAT", lambda m: m.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
+    assert gcs.command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, 1.0).result == MAV.MAV_RESULT_ACCEPTED
+    m = gcs.wait("GLOBAL_POSITION_INT", lambda m: m.relative_alt > 950, timeout=30)
+    assert abs(m.alt - 489000) < 60  # AMSL from the fixed home
+    gcs.wait("EXTENDED_SYS_STATE", lambda m: m.landed_state == MAV.MAV_LANDED_STATE_IN_AIR)
+    target = gcs.wait("POSITION_TARGET_LOCAL_NED")
+    assert abs(target.z + 1.0) < 1e-3
+    assert gcs.command(MAV.MAV_CMD_NAV_LAND).result == MAV.MAV_RESULT_ACCEPTED
+    gcs.wait("HEARTBEAT", lambda m: not m.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED, timeout=30)
+    assert gcs.wait("EXTENDED_SYS_STATE").landed_state == MAV.MAV_LANDED_STATE_ON_GROUND
+
+
+def _upload(gcs, items, mission_type=MAV.MAV_MISSION_TYPE_MISSION):
+    gcs.mav.mission_count_send(1, 1, len(items), mission_type)
+    while True:
+        m = gcs.wait(["MISSION_REQUEST_INT", "MISSION_ACK"])
+        if m.get_type() == "MISSION_ACK":
+            return m.type
+        it = items[m.seq]
+        gcs.mav.mission_item_int_send(1, 1, m.seq, it[0], it[1], 0, 1, *it[2:6], int(it[6] * 1e7), int(it[7] * 1e7), it[8], mission_type)
+
+
+HOME_ITEM = (MAV.MAV_FRAME_GLOBAL, MAV.MAV_CMD_NAV_WAYPOINT, 0, 0, 0, 0, 47.397742, 8.545594, 488.0)
+REL = MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+
+
+def test_mission_upload_download_clear(fake_vehicle, gcs):
+    items = [HOME_ITEM,
+             (REL, MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, 1.0),
+             (REL, MAV.MAV_CMD_NAV_WAYPOINT, 2.0, 0, 0, math.nan, 47.397743, 8.545594, 1.0),
+             (REL, MAV.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, 0, 0, 0)]
+    assert _upload(gcs, items) == MAV.MAV_MISSION_ACCEPTED
+    gcs.mav.mission_request_list_send(1, 1, MAV.MAV_MISSION_TYPE_MISSION)
+    assert gcs.wait("MISSION_COUNT").count == 4
+    gcs.mav.mission_request_int_send(1, 1, 2, MAV.MAV_MISSION_TYPE_MISSION)
+    wp = gcs.wait("MISSION_ITEM_INT", lambda m: m.seq == 2)
+    assert (wp.command, wp.param1, wp.x, wp.z) == (MAV.MAV_CMD_NAV_WAYPOINT, 2.0, 473977430, 1.0)
+    for kind in (MAV.MAV_MISSION_TYPE_FENCE, MAV.MAV_MISSION_TYPE_RALLY):
+        gcs.mav.mission_request_list_send(1, 1, kind)
+        assert gcs.wait("MISSION_COUNT", lambda m: m.mission_type == kind).count == 0
+    # a bad item ends the upload with its error and leaves the stored mission as it was
+    bad = [HOME_ITEM, (REL, MAV.MAV_CMD_NAV_WAYPOINT, 0, 0, 0, 0, 91.0, 8.5, 1.0)]
+    assert _upload(gcs, bad) == MAV.MAV_MISSION_INVALID_PARAM5_X
+    unsupported = [HOME_ITEM, (REL, MAV.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 0, 0, 0)]
+    assert _upload(gcs, unsupported) == MAV.MAV_MISSION_UNSUPPORTED
+    assert len(fake_vehicle.sim.commander.mission) == 4
+    assert _upload(gcs, [HOME_ITEM], MAV.MAV_MISSION_TYPE_FENCE) == MAV.MAV_MISSION_UNSUPPORTED
+    gcs.mav.mission_clear_all_send(1, 1, MAV.MAV_MISSION_TYPE_MISSION)
+    assert gcs.wait("MISSION_ACK").type == MAV.MAV_MISSION_ACCEPTED
+    gcs.mav.mission_request_list_send(1, 1, MAV.MAV_MISSION_TYPE_MISSION)
+    assert gcs.wait("MISSION_COUNT").count == 0
+
+
+def test_auto_mission_flies_to_completion(fake_vehicle, gcs):
+    items = [HOME_ITEM,
+             (REL, MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, 1.0),
+             (REL, MAV.MAV_CMD_NAV_WAYPOINT, 1.0, 0, 0, math.nan, 47.397743, 8.545594, 1.0),
+             (MAV.MAV_FRAME_MISSION, MAV.MAV_CMD_DO_SET_PARAMETER, 0, 0, 0, 0, 0, 0, 0),  # TFB_ENABLE (index 0) = 0
+             (REL, MAV.MAV_CMD_NAV_LOITER_TIME, 1.0, 0, 0, math.nan, 0, 0, 1.0),
+             (REL, MAV.MAV_CMD_NAV_RETURN_TO_LAUNCH, 0, 0, 0, 0, 0, 0, 0)]
+    assert _upload(gcs, items) == MAV.MAV_MISSION_ACCEPTED
+    assert gcs.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4).result == MAV.MAV_RESULT_ACCEPTED
+    assert gcs.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == MAV.MAV_RESULT_ACCEPTED
+    assert gcs.command(MAV.MAV_CMD_MISSION_START, 0, 0).result == MAV.MAV_RESULT_ACCEPTED
+    reached = []
+    while 5 not in reached:
+        reached.append(gcs.wait("MISSION_ITEM_REACHED", timeout=60).seq)
+    assert reached == [1, 2, 4, 5]
+    gcs.wait("HEARTBEAT", lambda m: not m.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED, timeout=30)
+    assert fake_vehicle.params["TFB_ENABLE"] == 0
+    assert math.dist(fake_vehicle.world.position, (0.0, 0.0, 0.0)) < 0.05  # back home
+
+
+def test_message_interval_sets_the_rotor_telemetry_rate(fake_vehicle, gcs):
+    ack = gcs.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, MAV.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT, 20_000)
+    assert ack.result == MAV.MAV_RESULT_ACCEPTED
+    stamps = [gcs.wait("NAMED_VALUE_FLOAT", lambda m: m.name == "THR0").time_boot_ms for _ in range(30)]
+    gaps = sorted(b - a for a, b in zip(stamps, stamps[1:]))
+    assert gaps[len(gaps) // 2] == 20  # 50 Hz of simulated time (median: robust to a dropped datagram)
+    names = {gcs.wait("NAMED_VALUE_FLOAT").name for _ in range(40)}
+    assert names == {f"{p}{i}" for p in ("THR", "TGT", "MOT") for i in range(4)}
+    assert gcs.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, MAV.MAVLINK_MSG_ID_GPS_RAW_INT, 1000).result == MAV.MAV_RESULT_DENIED
+
+
+def test_timesync_and_ftp_nak(fake_vehicle, gcs):
+    gcs.mav.timesync_send(0, 123456789)
+    reply = gcs.wait("TIMESYNC", lambda m: m.ts1 == 123456789)
+    assert reply.tc1 > 0
+    payload = [7, 0, 0, 4] + [0] * 247  # seq 7, OpenFileRO
+    gcs.mav.file_transfer_protocol_send(0, 1, 1, payload)
+    nak = gcs.wait("FILE_TRANSFER_PROTOCOL")
+    assert (nak.payload[0], nak.payload[3], nak.payload[5]) == (8, 129, 4)  # seq + 1, NAK, of OpenFileRO
+
+
+def test_fan_schedule_starts_on_a_100ms_boundary_and_is_announced(fake_vehicle, gcs):
+    gcs.set_param("SIM_FAN_THR", 40)
+    v = gcs.set_param("SIM_FAN_SEQ", 1)
+    named = gcs.wait("NAMED_VALUE_FLOAT", lambda m: m.name == "FAN_T0")  # sent in the frame it starts
+    text = gcs.wait("STATUSTEXT", lambda m: "fan schedule started" in m.text).text  # then the text
+    t_us = int(text.split("t_us=")[1])
+    assert t_us % 100_000 == 0
+    assert named.time_boot_ms * 1000 == t_us
+    calls = fake_vehicle.world.calls
+    assert ("set_fan_throttle", calls[-2][1], 40.0) in calls
+    started = [c for c in calls if c[0] == "start_fan_schedule"]
+    assert [c[1] for c in started] == [t_us]
+    assert v.param_value == 1.0
