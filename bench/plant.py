@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from sitl.world import QUAD_HOVER_POINT, World, run_ticks
+from sitl.world import QUAD_HOVER_POINT, SYNC_TICKS, World, run_ticks
 
 HOVER_THROTTLE = 0.553  # calm-air hover of the shipped quad (see tests/sitl/test_physics_body.py)
 HOVER_SPEED = 1350.0  # rad/s, near the hover rotor speed
@@ -44,15 +44,16 @@ def main() -> None:
         samples += sum(len(p()) for p in (world.poll_imu, world.poll_mocap, world.poll_power))
     wall = time.perf_counter() - wall
 
-    compiled = 0.0  # the compiled tick alone: 1000-tick runs, refills and polls untimed
+    compiled = 0.0  # the compiled tick alone: SYNC_TICKS-tick runs, refills and polls untimed
     out = np.zeros(world.n_rotors)
-    for _ in range(20):
+    runs = 40
+    for _ in range(runs):
         world.place(QUAD_HOVER_POINT)
         t = time.perf_counter()
-        run_ticks(world.kernel, throttle, world.t_us, 1000, out)
+        run_ticks(world.kernel, throttle, world.t_us, SYNC_TICKS, out)
         compiled += time.perf_counter() - t
         world.sync()
-    tick_us = compiled / 20_000 * 1e6
+    tick_us = compiled / (runs * SYNC_TICKS) * 1e6
 
     print(f"simulated {a.seconds} s, {samples} sensor samples delivered, wall {wall:.3f} s")
     print(f"world_tick {tick_us:.2f} us per 1 ms tick (compiled loop)")

@@ -24,8 +24,8 @@ Contract (for sitl/lockstep.py and the flight stack; see docs/architecture.md "T
                       (k * 1_000_000) // 320 <= t_us + 1000 became due, it is written here
                       (N, tared, positive = rotor pulling up) and the call returns True
     w.sync()                         after running world_tick from compiled code, call once per
-                                     frame (at least every 1000 ticks): refills noise blocks and
-                                     collects the sensor samples the compiled ticks produced
+                                     frame (at least every SYNC_TICKS = 500 ticks): refills noise
+                                     blocks and collects the sensor samples the ticks produced
     w.advance(n_ticks, throttle)     the plant alone: n ticks of world_tick at constant throttle
     w.t_us                           current world time, integer us
     w.poll_imu() -> list[ImuSample]          samples whose stamp + latency <= w.t_us, not yet polled
@@ -77,6 +77,7 @@ from sitl.sensors.mocap import Mocap, load_mocap_params, mocap_sample
 from sitl.sensors.power import PowerMonitor, load_power_params, power_sample
 
 TICK_US = 1000
+SYNC_TICKS = 500  # most ticks between World.sync() calls: every noise block holds >= 1000 ticks' rows
 LOADCELL_FILES = {"beam": "loadcell_beam", "column": "loadcell_column"}
 TARE_SAMPLES = 32  # 100 ms of ADC rounds at 320 Hz, beam held still
 TARE_US = 100_000
@@ -157,6 +158,12 @@ class Truth:
     bus_current: float  # A
 
 
+def _unread(sensor) -> int:
+    """Samples a sensor wrote to its ring that have not been polled yet."""
+    d = sensor.delivery
+    return int(sensor.state[d.count_index]) - d.read
+
+
 def _split_overrides(overrides: Mapping[str, object] | None):
     """Physics overrides (checked by load_vehicle) and the other files' keys, by file."""
     physics: dict[str, object] = {}
@@ -213,7 +220,10 @@ class World:
             *self._sensor_slots(self.loadcells), *self._sensor_slots(self.imu),
             *self._sensor_slots(self.mocap), *self._sensor_slots(self.power),
         )  # fmt: skip
-        self._noise = (self.fan, self.wind, self.loadcells, self.imu, self.mocap, self.power)
+        # (block, state whose [0] is the block's cursor), see sitl.environment.noise
+        self._noise = [(pl.vrs, pl.vrs_state)] + [
+            (m.noise, m.state) for m in (self.fan, self.wind, self.loadcells, self.imu, self.mocap, self.power)
+        ]
         self._delivered = {"imu": self.imu, "mocap": self.mocap, "power": self.power}
         self._pending: dict[str, list] = {name: [] for name in self._delivered}
         self._loadcell = np.zeros(v.n_rotors)
@@ -264,23 +274,30 @@ class World:
             raise ValueError(f"throttle must be {self.n_rotors} finite values, got {throttle!r}")
         left = int(n_ticks)
         while left > 0:
-            k = min(left, 1000)
+            k = min(left, SYNC_TICKS)
             run_ticks(self.kernel, thr, self.t_us, k, self._loadcell)
             self.sync()
             left -= k
 
     def sync(self) -> None:
-        """Refill every noise block and collect the samples that became visible (call once per frame)."""
-        self.plant.vrs.refill(self.plant.vrs_state)
-        for model in self._noise:
-            model.refill()
+        """Refill the noise blocks that are half used and collect the samples that became visible.
+
+        Call it after every compiled run of at most SYNC_TICKS ticks (the lockstep: every frame).
+        Refilling only half-used blocks keeps the per-frame cost low; the rows a model sees do not
+        depend on when its block is refilled.
+        """
+        for block, state in self._noise:
+            if 2 * state[0] >= block.rows:
+                block.refill(state)
+        # samples wait in their sensor's ring until polled; a ring half full is drained into the
+        # pending list so that it never overruns when nobody polls (the plant alone)
         for name, sensor in self._delivered.items():
-            self._pending[name] += sensor.poll(self.t_us)
+            if 2 * _unread(sensor) >= sensor.ring.shape[0]:
+                self._pending[name] += sensor.poll(self.t_us)
         # load-cell rounds (320 Hz, the fast path reads them through loadcell_out) are converted
         # only when polled; rounds older than half the ring are dropped unseen
         d = self.loadcells.delivery
-        written = int(self.loadcells.state[d.count_index])
-        d.read = max(d.read, written - self.loadcells.ring.shape[0] // 2)
+        d.read = max(d.read, d.read + _unread(self.loadcells) - self.loadcells.ring.shape[0] // 2)
 
     def _take(self, name: str) -> list:
         out = self._pending[name] + self._delivered[name].poll(self.t_us)
