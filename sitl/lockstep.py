@@ -32,6 +32,10 @@ from flightstack.types import ImuSample
 from sitl.world import World, world_tick
 
 Supervisor = Callable[[int, FlightController], None]
+# World.sync (noise-block refills) is needed at least every 1000 base ticks (sitl/world.py); every
+# 500 keeps a margin and takes its cost (tens of us, more than a frame's own Python work) off
+# all but one frame in 50. Sensor polls do not depend on it.
+SYNC_FRAMES = 500 * scheduler.BASE_TICK_US // scheduler.FRAME_US
 
 
 @njit(cache=True)
@@ -88,8 +92,9 @@ class Lockstep:
             t, scheduler.OUTER_DIV, scheduler.BASE_TICK_US, scheduler.THRUST_DIV, float(scheduler.LOADCELL_HZ),
             self.counts,
         )
-        w.sync()
         self.frames += 1
+        if self.frames % SYNC_FRAMES == 0:
+            w.sync()
 
     def run_until(self, t_us: int) -> None:
         while self.world.t_us < t_us:

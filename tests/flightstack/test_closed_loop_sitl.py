@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from flightstack.control.thrust_loop import feed_forward
 from flightstack.controller import FlightController
 from flightstack.params.defs import make_param_table
 from flightstack.types import AttitudeSetpoint, PositionSetpoint
@@ -71,3 +72,29 @@ def test_seesaw_fan_full_throttle_under_one_rotor():
         peaks[tfb] = math.degrees(np.abs(pitch).max())
     print(f"see-saw fan 100 %: thrust feedback max |pitch| {peaks[1]:.2f} deg, bypass {peaks[0]:.2f} deg")
     assert peaks[1] < 10.0
+
+
+def test_tfb_toggles_in_flight_without_a_bump():
+    """See-saw in the full fan, thrust feedback holding rotor 0 ~50 % above its calm-air throttle:
+    switching TFB_ENABLE off and on again, and failing rotor 0's load cell alone, moves no throttle
+    by more than a small fraction of that correction from one frame to the next."""
+    r, fc = seesaw(7, 1)
+    run(r, 2.0, lambda s: s.pitch)
+    r.world.set_fan_throttle(100.0)
+    run(r, 4.0, lambda s: s.pitch)
+    correction = fc.signals.throttle[0] - feed_forward(fc.signals.thrust_target[0], fc.fast.params)
+    assert correction > 0.1
+    for switch in (
+        lambda: fc.params.set("TFB_ENABLE", 0),
+        lambda: fc.params.set("TFB_ENABLE", 1),
+        lambda: fc.set_loadcell_health(0, False),
+    ):
+        before = fc.signals.throttle
+        switch()
+        r.step_frame()
+        after = fc.signals.throttle
+        jump = max(abs(a - b) for a, b in zip(after, before))
+        print(f"switch: correction {correction:.3f}, largest throttle step {jump:.4f}")
+        assert jump < 0.25 * correction
+        run(r, 1.0, lambda s: s.pitch)
+    assert fc.signals.tfb_on == (False, True)
