@@ -9,10 +9,11 @@ the vehicle's own time stamps.
 from __future__ import annotations
 
 import math
+import struct
 import time
 from typing import Callable
 
-from pymavlink import mavutil
+from mission.mavlink2 import mavutil
 
 from mission.tlog import Collector
 from mission.wpl import MissionItem
@@ -45,8 +46,10 @@ GCS_SYSTEM, GCS_COMPONENT = 255, MAV.MAV_COMP_ID_MISSIONPLANNER
 class GroundStation:
     """Over a pymavlink connection, or anything that quacks like one (mission.memory_link)."""
 
-    def __init__(self, conn) -> None:
+    def __init__(self, conn, tlog_path: str | None = None) -> None:
         self.conn = conn
+        # pymavlink's own logfile is not written by its UDP links: record here, in the tlog format
+        self.tlog = open(tlog_path, "wb") if tlog_path is not None else None
         self.hooks: list[Callable] = []
         self.collector: Collector | None = None
         self.system = 0
@@ -57,15 +60,12 @@ class GroundStation:
 
     @classmethod
     def open(cls, url: str, tlog_path: str | None = None) -> "GroundStation":
-        conn = mavutil.mavlink_connection(url, source_system=GCS_SYSTEM, source_component=GCS_COMPONENT)
-        if tlog_path is not None:
-            conn.setup_logfile(tlog_path)
-        return cls(conn)
+        return cls(mavutil.mavlink_connection(url, source_system=GCS_SYSTEM, source_component=GCS_COMPONENT), tlog_path)
 
     def close(self) -> None:
         self.conn.close()
-        if getattr(self.conn, "logfile", None) is not None:
-            self.conn.logfile.close()
+        if self.tlog is not None:
+            self.tlog.close()
 
     def __enter__(self) -> "GroundStation":
         return self
@@ -75,6 +75,8 @@ class GroundStation:
 
     # -- the one receive loop ------------------------------------------------------------------
     def _handle(self, m) -> None:
+        if self.tlog is not None:
+            self.tlog.write(struct.pack(">Q", int(time.time() * 1e6)) + m.get_msgbuf())
         if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == self.system and m.get_srcComponent() == self.component:
             self.custom_mode = m.custom_mode
             self.armed = bool(m.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
@@ -164,13 +166,17 @@ class GroundStation:
             if ack.result != MAV.MAV_RESULT_ACCEPTED:
                 name = MAV.enums["MAV_CMD"][cmd].name
                 result = MAV.enums["MAV_RESULT"][ack.result].name if ack.result in MAV.enums["MAV_RESULT"] else ack.result
-                raise GcsError(f"{name} refused: {result}{self._last_text()}")
+                raise GcsError(f"{name} refused: {result}{self._reason()}")
             return
         raise GcsError(f"command {cmd}: no COMMAND_ACK within {timeout:g} s")
 
-    def _last_text(self) -> str:
-        texts = self.collector.telemetry().texts if self.collector is not None else ()
-        return f" ({texts[-1][1]})" if texts else ""
+    def _reason(self) -> str:
+        """The warning a refusal comes with (ArduPilot and this SITL send it as STATUSTEXT just after)."""
+        try:
+            m = self.wait(lambda m: self._from_vehicle(m, "STATUSTEXT") and m.severity <= MAV.MAV_SEVERITY_WARNING, 0.5, "")
+        except GcsError:
+            return ""
+        return f" ({m.text})"
 
     def set_mode(self, name: str, timeout: float = 5.0) -> None:
         if name not in MODES:
@@ -194,7 +200,7 @@ class GroundStation:
             )
             if m.get_type() == "MISSION_ACK":
                 if m.type != MAV.MAV_MISSION_ACCEPTED:
-                    raise GcsError(f"mission refused: {MAV.enums['MAV_MISSION_RESULT'][m.type].name}{self._last_text()}")
+                    raise GcsError(f"mission refused: {MAV.enums['MAV_MISSION_RESULT'][m.type].name}{self._reason()}")
                 return
             if not 0 <= m.seq < len(items):
                 raise GcsError(f"the vehicle asked for item {m.seq} of a {len(items)}-item mission")

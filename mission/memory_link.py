@@ -39,7 +39,6 @@ def build_sitl(vehicle: str, seed: int):
 class MemoryConnection:
     url = "memory"
     link_id = 0
-    logfile = None
 
     def __init__(self, vehicle: str, seed: int) -> None:
         self.sim = build_sitl(vehicle, seed)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pymavlink import mavutil
+from mission.mavlink2 import mavutil
 
 from mission.record import Series
 

@@ -3,7 +3,7 @@
 import struct
 
 import pytest
-from pymavlink import mavutil
+from mission.mavlink2 import mavutil
 
 MAV = mavutil.mavlink
 

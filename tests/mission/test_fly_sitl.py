@@ -1,9 +1,10 @@
 """`flightstack fly` against the real `flightstack sitl`, then `flightstack error` on the tlog it recorded."""
 
+import numpy as np
 import pytest
 
 from flightstack.cli import main
-from mission import tlog, wpl
+from mission import error_cmd, tlog, wpl
 
 
 def test_fly_hover_mission_then_error_on_its_tlog(tmp_path, sitl, capsys):
@@ -12,12 +13,18 @@ def test_fly_hover_mission_then_error_on_its_tlog(tmp_path, sitl, capsys):
     mission = wpl.shipped("hover_over_fan")
     assert main(["fly", str(mission), "--connect", f"udpin:127.0.0.1:{port}", "--tlog", str(log), "--timeout", "300"]) == 0
     out = capsys.readouterr().out
-    assert "reached item 3" in out and "landed and disarmed" in out
-    t = tlog.read(log)
-    z = t.position().values[:, 2]
+    assert "reached items [1, 2, 3]" in out and "landed and disarmed" in out
     hold = wpl.load(mission)[2]
-    assert -z.min() == pytest.approx(hold.z, abs=0.1)  # flew to the mission's altitude
-    assert abs(z[-1]) < 0.15  # and came back down
-    # the recorded log, measured against the hold point (home is the origin)
-    assert main(["error", str(log), "--setpoint", f"0,0,{-hold.z}"]) == 0
+    t = tlog.read(log)
+    pos, target = t.position(), t.target
+    height = target.values[0, 2] - pos.values[:, 2]  # above the start (the first set-point is home)
+    # the loiter: the mission's hold time spent at its altitude, in vehicle time
+    at_hold = pos.t_us[np.abs(height - hold.z) < 0.05]
+    assert (at_hold[-1] - at_hold[0]) * 1e-6 >= hold.params[0]
+    assert abs(height[-1]) < 0.02  # landed where it started
+    # the recorded log against the set-points the vehicle logged: one run, the whole flight
+    figures, _, _, nruns = error_cmd.compare([t], ["log"], None, None, 100.0)
+    assert nruns == {"log": 1}
+    assert 0.0 < figures["log"].rms_error_m < 0.1 and figures["log"].peak_norm_error == pytest.approx(1.0)
+    assert main(["error", str(log)]) == 0
     assert "log" in capsys.readouterr().out

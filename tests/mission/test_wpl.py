@@ -3,7 +3,8 @@
 import math
 
 import pytest
-from pymavlink import mavwp
+from mission.mavlink2 import mavutil  # noqa: F401  (MAVLink 2 before mavwp loads mavutil)
+from pymavlink import mavwp  # noqa: E402
 
 from mission import wpl
 from mission.wpl import MissionItem, WplError
