@@ -261,9 +261,11 @@ class World:
         p[L.P_LOCK] = locked
         if not self.loadcells.tared:
             raise RuntimeError("load cells did not finish taring")
-        for name in self._pending:
+        # the samples of the tare period are not for the flight stack
+        for name, sensor in self._delivered.items():
+            sensor.poll(self.t_us)
             self._pending[name].clear()
-        self.loadcells.poll(self.t_us)  # the tare rounds are not for the flight stack
+        self.loadcells.poll(self.t_us)
 
     # --- running -------------------------------------------------------------------------------
 
