@@ -3,7 +3,9 @@
 Thrust (paper, eq. 4-6, after Pounds et al. 2010):  T = kT w^2 - kc w dv, with dv the inflow change
 in the paper's sign: the hub's climb rate along the rotor axis plus the axial component of the air
 moving up through the disc (both reduce thrust: climb damping, and the paper's observed loss in
-upward flow).
+upward flow). Caveat: for the wind term this is the paper's sign, not blade-element theory's (air
+rising through a fixed-speed rotor raises the blades' angle of attack); it is kept because the
+paper's measurements (thrust dropping in the fan's upward flow) are what the experiments rest on.
 
 Vortex ring state: the climb ratio x = V_c / v_h, with V_c the hub's axial climb speed relative to the
 air and v_h = sqrt(kT w^2 / (2 rho A)) the momentum-theory hover induced velocity. In the turbulent /
@@ -24,7 +26,6 @@ the moment T e a1s (equivalent hinge offset e), nose-up into a headwind.
 """
 
 from __future__ import annotations
-
 
 from numba import njit
 
