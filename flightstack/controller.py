@@ -23,8 +23,26 @@
 In the lockstep runner the 500 Hz thrust loops and the load-cell filter run compiled inside
 `sitl.lockstep.run_frame` on `fc.fast`, the same functions `thrust_step`/`on_loadcell` call.
 
-Default gains (defaults/<vehicle>.toml) are documented there. Both thrust modes share every outer-loop
-gain; the attitude loop is deliberately soft, as in the paper, so the effect of the thrust loop shows.
+The loops (pure laws in flightstack/control, rates in flightstack/scheduler):
+- estimator: Kalman filter on position/velocity per NED axis, IMU specific force as input, mocap
+  position as measurement (flightstack/estimation/kalman.py; checked against filterpy);
+- position (quad, with a set-point): PID -> acceleration + hover feed-forward m g -> roll/pitch target
+  and collective, tilt-limited, yaw held at the set-point's yaw;
+- attitude: PID per axis, derivative on the gyro rates -> body torque -> mixer (quad X, or rig rotors
+  complementary around the base thrust); saturated axes hold their integrators;
+- thrust, per rotor at 500 Hz (flightstack/control/thrust_loop.py): static-map feed-forward plus PID
+  on the Butterworth-filtered load-cell thrust against the equally filtered target. Each reading first
+  gets the inertial force of the mass on the cell added back (TFB_CELL_MASS x the hub's axial
+  acceleration from the IMU: body specific force plus angular acceleration x lever arm), without which
+  the loop mistakes the airframe's own rotational acceleration for thrust error.
+- bypass (TFB_ENABLE=0 or a failed cell): u = ff(T0) + G (T* - T0) around the per-rotor base thrust T0
+  of the outer loop, with G = dff/dT at T0, the closed loop's steady-state throttle gain there; so
+  both modes give 1 N of thrust per N of target at the operating point (tested against the closed
+  loop on a motor plant), and the outer loops, with one set of gains, see the same plant.
+
+Default gains are in params/defs.py (thrust loop, with its margins) and defaults/<vehicle>.toml
+(attitude and position, with the dynamics they give). Both thrust modes share every outer-loop gain;
+the attitude loop is deliberately soft, as in the paper, so the effect of the thrust loop shows.
 """
 
 from __future__ import annotations
