@@ -45,15 +45,16 @@ def test_world_tick_contract_clock_and_loadcell_rounds():
     w = World("seesaw", 3)
     assert w.t_us == TARE_US  # load cells tared at rest first
     out = np.zeros(2)
-    rounds = []
+    rounds, stamps = [], []
     for k in range(1000):
         t = w.t_us
         if world_tick(w.kernel, np.array([0.3, 0.3]), t, out):
             rounds.append(t + 1000)
         assert w.t_us == t + 1000
-    w.sync()
+        if k % 10 == 9:  # a 10 ms frame, as the lockstep runs it
+            w.sync()
+            stamps += [s.t_us for s in w.poll_loadcell()]
     assert len(rounds) == 320  # 320 Hz over one second
-    stamps = [s.t_us for s in w.poll_loadcell()]
     assert stamps == [(k * 1_000_000) // 320 for k in range(33, 353)]  # the round at 100 ms went into the tare
     # each round is written at the first tick at or after its stamp
     assert all(0 <= r - s < 1000 for r, s in zip(rounds, stamps))
