@@ -160,7 +160,7 @@ class Commander:
         self.home = ned
 
     def load_mission(self, items: Sequence[MissionItem]) -> None:
-        if self.mode is Mode.AUTO and self.fc.armed:
+        if self.mode is Mode.AUTO and self.fc.armed and self.executor is not None and not self.executor.finished:
             raise CommandRefused("mission in progress: leave AUTO before replacing it", temporary=True)
         self.mission = list(items)
         self.executor = None

@@ -1,6 +1,7 @@
 """Mission execution: walks the stored items and says which leg to fly; the commander flies it.
 
-Events it emits (drained by the commander): ("reached", seq) on arrival at a navigation item,
+Events it emits (drained by the commander): ("reached", seq) when a navigation item is done
+(after its hold time, as ArduCopter reports it),
 ("speed", m/s) and ("param", index, value) for DO items, ("complete", last_seq) at the end.
 """
 
@@ -54,10 +55,9 @@ class MissionExecutor:
         )
         if arrived and self._arrived_us is None:
             self._arrived_us = t_us
-            self.events.append(("reached", item.seq))
         hold_us = int(hold_time_s(item) * 1e6) if item.command != mav.MAV_CMD_NAV_TAKEOFF else 0
         if self._arrived_us is not None and t_us - self._arrived_us >= hold_us:
-            self._advance(position)
+            self._reach_and_advance(item, position)
         return self.leg
 
     def _reach_and_advance(self, item: MissionItem, position: Vec3) -> None:
@@ -88,8 +88,8 @@ class MissionExecutor:
     def _leg_for(self, item: MissionItem, position: Vec3) -> Leg:
         if item.command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return Leg("rtl", self._home)
-        if item.command == mav.MAV_CMD_NAV_DELAY:  # wait where we are (MAVSDK's loiter time)
-            return Leg("fly", position)
+        if item.command == mav.MAV_CMD_NAV_DELAY:  # wait at the last target (MAVSDK's loiter time)
+            return Leg("fly", self.leg.target if self.leg is not None else position)
         target = item_target(item, self._origin, self._home, position)
         if item.command == mav.MAV_CMD_NAV_TAKEOFF:
             return Leg("fly", (position[0], position[1], target[2]))

@@ -1,105 +1,14 @@
-"""Fixtures: a ground-station socket on a free loopback port, and vehicles that talk to it:
-the real `flightstack sitl` process, or the same Sitl loop over the fakes (fast, no physics)."""
+"""Fixtures: a ground station, the fake vehicle and `flightstack sitl` processes, each stopped after its test."""
 
 from __future__ import annotations
 
 import os
-import socket
-import subprocess
 import sys
-import threading
-import time
 
 import pytest
 
-os.environ["MAVLINK20"] = "1"
-from pymavlink import mavutil  # noqa: E402
-
-from flightstack.commander.geo import GeoOrigin  # noqa: E402
-from flightstack.commander.params import COMMANDER_PARAMS  # noqa: E402
-from flightstack.params import ParamTable  # noqa: E402
-from flightstack.params.defs import DEFS  # noqa: E402
-from sitl.process import DEFAULT_HOME, Sitl, sim_params  # noqa: E402
-
-sys.path.insert(0, os.path.dirname(__file__))  # the fakes beside this file (tests are not a package)
-from mavlink_fakes import FakeFC, FakeLockstep, FakeWorld  # noqa: E402
-
-HOME = GeoOrigin(*(float(v) for v in DEFAULT_HOME.split(",")))
-STARTUP_S = 120.0  # guard: the first start of the real world may compile numba code
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Gcs:
-    """A pymavlink ground station listening on a free port; the vehicle sends to it (udpout)."""
-
-    def __init__(self, system: int = 255) -> None:
-        self.conn = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=system, source_component=190,
-                                               dialect="ardupilotmega")
-        self.port = self.conn.port.getsockname()[1]
-        self.url = f"udpout:127.0.0.1:{self.port}"
-        self.mav = self.conn.mav
-
-    def wait(self, types, condition=lambda m: True, timeout: float = 10.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            m = self.conn.recv_match(type=types, blocking=True, timeout=0.1)
-            if m is not None and m.get_srcSystem() == 1 and m.get_srcComponent() == 1 and condition(m):
-                return m
-        raise AssertionError(f"no {types} within {timeout} s")
-
-    def wait_vehicle(self, timeout: float = STARTUP_S):
-        hb = self.wait("HEARTBEAT", timeout=timeout)
-        self.conn.target_system, self.conn.target_component = 1, 1
-        return hb
-
-    def command(self, cmd: int, *params: float, timeout: float = 5.0):
-        p = (list(params) + [0.0] * 7)[:7]
-        self.mav.command_long_send(1, 1, cmd, 0, *p)
-        return self.wait("COMMAND_ACK", lambda m: m.command == cmd, timeout)
-
-    def heartbeat(self) -> None:
-        self.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-
-    def param(self, name: str, timeout: float = 5.0):
-        self.mav.param_request_read_send(1, 1, name.encode(), -1)
-        return self.wait(["PARAM_VALUE", "PARAM_ERROR"], lambda m: m.param_id == name, timeout)
-
-    def set_param(self, name: str, value: float, timeout: float = 5.0):
-        self.mav.param_set_send(1, 1, name.encode(), value, mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
-        return self.wait(["PARAM_VALUE", "PARAM_ERROR"], lambda m: m.param_id == name, timeout)
-
-    def close(self) -> None:
-        self.conn.close()
-
-
-def fake_params() -> ParamTable:
-    table = ParamTable(DEFS)
-    table.add(COMMANDER_PARAMS)
-    table.add(sim_params("quad"))
-    return table
-
-
-class FakeVehicle:
-    """The Sitl loop (commander, endpoint, knobs, logs) over the fakes, in a thread."""
-
-    def __init__(self, urls, speed: float = 50.0, **kw) -> None:
-        self.params = fake_params()
-        self.world = FakeWorld()
-        self.fc = FakeFC(self.params)
-        self.sim = Sitl(self.world, self.fc, self.params, "quad", HOME, urls, speed=speed,
-                        runner=FakeLockstep, **kw)
-        self.thread = threading.Thread(target=self.sim.run, daemon=True)
-        self.thread.start()
-
-    def stop(self) -> None:
-        self.sim.stop_requested = True
-        self.thread.join(timeout=10)
-        assert not self.thread.is_alive()
+sys.path.insert(0, os.path.dirname(__file__))  # the helpers beside this file (tests are not a package)
+from mavlink_harness import FakeVehicle, Gcs, SitlProcess  # noqa: E402
 
 
 @pytest.fixture
@@ -128,29 +37,6 @@ def make_fake_vehicle(gcs, tmp_path):
 @pytest.fixture
 def fake_vehicle(make_fake_vehicle):
     return make_fake_vehicle()
-
-
-class SitlProcess:
-    """`flightstack sitl` as a child process; always terminated (then killed) on close."""
-
-    def __init__(self, *args: str, log_dir) -> None:
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "flightstack", "sitl", "--log-dir", str(log_dir), *args],
-            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        )
-
-    def output(self) -> str:
-        return self.proc.stdout.read().decode(errors="replace") if self.proc.poll() is not None else ""
-
-    def close(self) -> int:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        return self.proc.returncode
 
 
 @pytest.fixture

@@ -1,0 +1,122 @@
+"""MAVSDK-Python 4.1 (the native binding) against `flightstack sitl` at --speed 10: discovery,
+telemetry, parameters, take-off / hold / land, missions and mocap input."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+from pymavlink import mavutil
+
+from mavlink_harness import HOME, STARTUP_S, free_port, read_tlog
+
+mavsdk = pytest.importorskip("mavsdk")
+from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
+from mavsdk.plugins.action import Action  # noqa: E402
+from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan  # noqa: E402
+from mavsdk.plugins.mocap import AngleBody, Covariance, Mocap, PositionBody, VisionPositionEstimate  # noqa: E402
+from mavsdk.plugins.param import Param, ParamError, ParamResult  # noqa: E402
+from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry  # noqa: E402
+
+WAIT_S = 60.0  # guard on each wait (wall clock); the vehicle runs 10x faster than that
+
+
+def until(predicate, what: str, timeout: float = WAIT_S):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.02)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+@pytest.fixture
+def drone(sitl):
+    port = free_port()
+    proc = sitl("--mavlink", f"udpout:127.0.0.1:{port}", "--speed", "10")
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = sdk.first_autopilot(STARTUP_S)
+        assert system is not None, proc.output()
+        yield system, proc
+    finally:
+        sdk.destroy()
+
+
+def sim_seconds(tel: Telemetry) -> float:
+    return tel.attitude_euler().timestamp_us * 1e-6
+
+
+def test_mavsdk_telemetry_params_flight_mission_mocap(drone):
+    system, proc = drone
+    tel, act, par, mis = Telemetry(system), Action(system), Param(system), Mission(system)
+
+    # discovery and telemetry
+    home = until(lambda: (lambda h: h if not math.isnan(h.latitude_deg) else None)(tel.home()), "home")
+    assert (home.latitude_deg, home.longitude_deg) == pytest.approx((HOME.lat_deg, HOME.lon_deg), abs=1e-7)
+    pos = tel.position()
+    assert pos.absolute_altitude_m == pytest.approx(HOME.alt_m + pos.relative_altitude_m, abs=0.01)
+    assert abs(pos.relative_altitude_m) < 0.1  # on the ground
+    until(lambda: tel.battery().voltage_v > 5.0, "a battery voltage")
+    att = tel.attitude_euler()
+    assert abs(att.roll_deg) < 5 and abs(att.pitch_deg) < 5
+    assert tel.landed_state() == LandedState.ON_GROUND
+    assert tel.flight_mode() == FlightMode.STABILIZED
+    assert not tel.armed()
+
+    # parameters
+    assert par.get_param_int("TFB_ENABLE") == 1
+    par.set_param_int("TFB_ENABLE", 0)
+    assert par.get_param_int("TFB_ENABLE") == 0
+    par.set_param_int("TFB_ENABLE", 1)
+    with pytest.raises(ParamError) as err:
+        par.get_param_int("NO_SUCH_PARAM")
+    assert err.value.result == ParamResult.DOES_NOT_EXIST  # answered, not a TIMEOUT
+
+    # take off to 1 m, hold, land, auto-disarm
+    act.set_takeoff_altitude(1.0)
+    act.arm()
+    act.takeoff()
+    until(lambda: abs(tel.position().relative_altitude_m - 1.0) < 0.05 and tel.landed_state() == LandedState.IN_AIR,
+          "1 m and in the air")
+    t0, alts = sim_seconds(tel), []
+    while sim_seconds(tel) < t0 + 3.0:
+        alts.append(tel.position().relative_altitude_m)
+        time.sleep(0.01)
+    assert max(abs(a - 1.0) for a in alts) < 0.1, alts
+    assert tel.flight_mode() == FlightMode.OFFBOARD  # MAVSDK's name for GUIDED
+
+    # mocap from the ground station: VISION_POSITION_ESTIMATE at the vehicle's own position
+    ned = tel.position_velocity_ned().position
+    Mocap(system).set_vision_position_estimate(VisionPositionEstimate(
+        time_usec=0, position_body=PositionBody(ned.north_m, ned.east_m, ned.down_m),
+        angle_body=AngleBody(0.0, 0.0, 0.0), pose_covariance=Covariance([math.nan])))
+    act.land()
+    until(lambda: not tel.armed(), "the landing disarm")
+    assert tel.landed_state() == LandedState.ON_GROUND
+
+    # mission: upload, download, start, fly to the end, clear
+    items = [MissionItem(latitude_deg=HOME.lat_deg + dn * 1e-6, longitude_deg=HOME.lon_deg, relative_altitude_m=1.0,
+                         speed_m_s=0.5, is_fly_through=False, loiter_time_s=0.5, acceptance_radius_m=0.1,
+                         yaw_deg=math.nan) for dn in (0, 2, 4)]
+    mis.upload_mission(MissionPlan(items))
+    down = mis.download_mission().mission_items
+    assert [(round(i.latitude_deg, 7), i.relative_altitude_m) for i in down] == \
+        [(round(i.latitude_deg, 7), i.relative_altitude_m) for i in items]
+    act.arm()
+    mis.start_mission()
+    until(lambda: mis.is_mission_finished(), "the mission's end")
+    assert tel.landed_state() == LandedState.IN_AIR
+    until(lambda: abs(tel.position().latitude_deg - (HOME.lat_deg + 4e-6)) < 5e-7, "holding the last waypoint")
+    mis.clear_mission()
+    assert mis.download_mission().mission_items == []
+    act.land()
+    until(lambda: not tel.armed(), "the landing disarm")
+
+    assert proc.close() == 0  # SIGTERM: clean exit, logs flushed
+    vision = [m for m in read_tlog(proc.log_dir, "VISION_POSITION_ESTIMATE") if m.get_srcSystem() != 1]
+    assert len(vision) == 1 and vision[0].z == pytest.approx(ned.down_m, abs=1e-3)
+    assert mavutil.mavlink.MAV_CMD_MISSION_START in {m.command for m in read_tlog(proc.log_dir, "COMMAND_LONG")}
