@@ -29,13 +29,12 @@ from flightstack import scheduler
 from flightstack.control.thrust_loop import loadcell_update, thrust_step
 from flightstack.controller import FlightController
 from flightstack.types import ImuSample
-from sitl.world import World, world_tick
+from sitl.world import SYNC_TICKS, World, world_tick
 
 Supervisor = Callable[[int, FlightController], None]
-# World.sync (noise-block refills) is needed at least every 1000 base ticks (sitl/world.py); every
-# 500 keeps a margin and takes its cost (tens of us, more than a frame's own Python work) off
-# all but one frame in 50. Sensor polls do not depend on it.
-SYNC_FRAMES = 500 * scheduler.BASE_TICK_US // scheduler.FRAME_US
+# World.sync (noise-block refills) is due at least every SYNC_TICKS base ticks; calling it only
+# that often keeps its few microseconds off the other frames. Sensor polls do not depend on it.
+SYNC_FRAMES = SYNC_TICKS * scheduler.BASE_TICK_US // scheduler.FRAME_US
 
 
 @njit(cache=True)
