@@ -93,17 +93,28 @@ class GroundStation:
             self._last_beat = now
             self.conn.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
 
-    def wait(self, predicate: Callable, timeout: float, what: str):
-        """The first received message for which predicate(msg) is true, or GcsError after `timeout` s."""
-        deadline = time.monotonic() + timeout
+    def wait(self, predicate: Callable, timeout: float, what: str, resend: Callable[[], None] | None = None):
+        """The first received message for which predicate(msg) is true, or GcsError after `timeout` s.
+
+        `resend` is called again only while the link stays silent for RESEND_S: a request sent
+        before the vehicle listened, or lost. While messages flow it is never repeated: the answer
+        is queued behind them, and a repeated take-off or schedule start would be obeyed twice."""
+        if resend is not None:
+            resend()
+        now = time.monotonic()
+        deadline, heard = now + timeout, now
         while True:
             self._beat()
-            left = deadline - time.monotonic()
-            if left <= 0:
+            now = time.monotonic()
+            if now >= deadline:
                 raise GcsError(f"no answer within {timeout:g} s while waiting for {what}")
-            m = self.conn.recv_match(blocking=True, timeout=min(left, 0.2))
+            if resend is not None and now - heard >= RESEND_S:
+                resend()
+                heard = now
+            m = self.conn.recv_match(blocking=True, timeout=min(deadline - now, 0.2))
             if m is None or m.get_type() == "BAD_DATA":
                 continue
+            heard = time.monotonic()
             self._handle(m)
             if predicate(m):
                 return m
@@ -132,43 +143,36 @@ class GroundStation:
         self.conn.mav.request_data_stream_send(self.system, self.component, MAV.MAV_DATA_STREAM_ALL, 10, 1)
 
     # -- parameters and commands ---------------------------------------------------------------
-    def set_param(self, name: str, value: float, timeout: float = 5.0) -> float:
+    def set_param(self, name: str, value: float, timeout: float = 30.0) -> float:
         """Set and wait for the echo; GcsError if the vehicle refuses or does not know the name."""
-        pid = name.encode()
-        for _ in range(max(1, round(timeout / RESEND_S))):
-            self.conn.mav.param_set_send(self.system, self.component, pid, float(value), MAV.MAV_PARAM_TYPE_REAL32)
-            try:
-                m = self.wait(
-                    lambda m: (self._from_vehicle(m, "PARAM_VALUE") and m.param_id == name)
-                    or (self._from_vehicle(m, "PARAM_ERROR") and m.param_id == name),
-                    RESEND_S, f"PARAM_VALUE {name}",
-                )
-            except GcsError:
-                continue
-            if m.get_type() == "PARAM_ERROR":
-                raise GcsError(f"{name}: the vehicle has no such parameter (PARAM_ERROR {m.error})")
-            if not math.isclose(m.param_value, float(value), rel_tol=1e-6, abs_tol=1e-6):
-                raise GcsError(f"{name}: the vehicle refused {value} and kept {m.param_value}")
-            return m.param_value
-        raise GcsError(f"{name}: no PARAM_VALUE echo within {timeout:g} s")
+        m = self.wait(
+            lambda m: self._from_vehicle(m, "PARAM_VALUE") and m.param_id == name or self._from_vehicle(m, "PARAM_ERROR") and m.param_id == name,
+            timeout, f"PARAM_VALUE {name}",
+            resend=lambda: self.conn.mav.param_set_send(self.system, self.component, name.encode(), float(value), MAV.MAV_PARAM_TYPE_REAL32),
+        )
+        if m.get_type() == "PARAM_ERROR":
+            raise GcsError(f"{name}: the vehicle has no such parameter (PARAM_ERROR {m.error})")
+        if not math.isclose(m.param_value, float(value), rel_tol=1e-6, abs_tol=1e-6):
+            raise GcsError(f"{name}: the vehicle refused {value} and kept {m.param_value}")
+        return m.param_value
 
-    def command(self, cmd: int, *params: float, timeout: float = 5.0) -> None:
-        """COMMAND_LONG, resent until acknowledged; GcsError unless ACCEPTED."""
+    def command(self, cmd: int, *params: float, timeout: float = 30.0) -> None:
+        """COMMAND_LONG until acknowledged; GcsError unless ACCEPTED."""
         p = (list(params) + [0.0] * 7)[:7]
-        for attempt in range(max(1, round(timeout / RESEND_S))):
-            self.conn.mav.command_long_send(self.system, self.component, cmd, min(attempt, 255), *p)
-            try:
-                ack = self.wait(lambda m: self._from_vehicle(m, "COMMAND_ACK") and m.command == cmd, RESEND_S, f"COMMAND_ACK {cmd}")
-            except GcsError:
-                continue
-            if ack.result == MAV.MAV_RESULT_IN_PROGRESS:
-                ack = self.wait(lambda m: self._from_vehicle(m, "COMMAND_ACK") and m.command == cmd and m.result != MAV.MAV_RESULT_IN_PROGRESS, timeout, f"COMMAND_ACK {cmd}")
-            if ack.result != MAV.MAV_RESULT_ACCEPTED:
-                name = MAV.enums["MAV_CMD"][cmd].name
-                result = MAV.enums["MAV_RESULT"][ack.result].name if ack.result in MAV.enums["MAV_RESULT"] else ack.result
-                raise GcsError(f"{name} refused: {result}{self._reason()}")
-            return
-        raise GcsError(f"command {cmd}: no COMMAND_ACK within {timeout:g} s")
+        sent = [0]
+
+        def send() -> None:
+            self.conn.mav.command_long_send(self.system, self.component, cmd, min(sent[0], 255), *p)
+            sent[0] += 1
+
+        def answered(m) -> bool:
+            return self._from_vehicle(m, "COMMAND_ACK") and m.command == cmd and m.result != MAV.MAV_RESULT_IN_PROGRESS
+
+        ack = self.wait(answered, timeout, f"COMMAND_ACK {cmd}", resend=send)
+        if ack.result != MAV.MAV_RESULT_ACCEPTED:
+            name = MAV.enums["MAV_CMD"][cmd].name
+            result = MAV.enums["MAV_RESULT"][ack.result].name if ack.result in MAV.enums["MAV_RESULT"] else ack.result
+            raise GcsError(f"{name} refused: {result}{self._reason()}")
 
     def _reason(self) -> str:
         """The warning a refusal comes with (ArduPilot and this SITL send it as STATUSTEXT just after)."""
@@ -178,15 +182,15 @@ class GroundStation:
             return ""
         return f" ({m.text})"
 
-    def set_mode(self, name: str, timeout: float = 5.0) -> None:
+    def set_mode(self, name: str, timeout: float = 30.0) -> None:
         if name not in MODES:
             raise GcsError(f"{name}: not an ArduCopter mode ({', '.join(sorted(MODES))})")
         mode = MODES[name]
-        self.command(MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, timeout=timeout)
+        self.command(MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
         self.pump(lambda: self.custom_mode == mode, timeout, f"mode {name} in the heartbeat")
 
-    def arm(self, timeout: float = 10.0) -> None:
-        self.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout=timeout)
+    def arm(self, timeout: float = 30.0) -> None:
+        self.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         self.pump(lambda: self.armed, timeout, "the armed flag in the heartbeat")
 
     # -- missions ------------------------------------------------------------------------------

@@ -21,7 +21,9 @@ from mission import plots, protocols, report, script, trial_vehicle
 from mission.analysis import Analysis, analyse
 from mission.record import Record
 
-SITL_SPEED = "inf"  # `flightstack sitl --speed`: as fast as it runs (the ground station waits on simulated time)
+# `flightstack sitl --speed`: a cap, not a target (the closed loop rarely reaches it); above it the
+# ground station could not parse the telemetry as fast as it comes and would fall behind
+SITL_SPEED = 10
 
 
 @dataclass(frozen=True)

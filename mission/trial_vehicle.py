@@ -8,6 +8,7 @@ vehicle's own endpoint, and the record is built from the telemetry the vehicle s
 
 from __future__ import annotations
 
+import socket
 import subprocess
 import sys
 import tempfile
@@ -20,10 +21,16 @@ from mission.gcs import MAV, GcsError, GroundStation
 from mission.protocols import Protocol
 from mission.record import Record, Series
 
-TELEMETRY_INTERVAL_US = 10_000  # the paper's 100 Hz telemetry for what the trial measures
-MEASURED = ("ATTITUDE", "LOCAL_POSITION_NED", "POSITION_TARGET_LOCAL_NED", "NAMED_VALUE_FLOAT")
+# Telemetry the trial measures from, in simulated microseconds between messages. Pitch and
+# position at the paper's 100 Hz; the rotor thrusts (NAMED_VALUE_FLOAT THR<i>, with TGT<i> and
+# MOT<i> in the same stream) at 25 Hz, which is ample for a load-cell thrust that went through the
+# 2 Hz Butterworth filter, and keeps the message rate one ground-station core can parse (~30 us a
+# message) above 10x real time while sharing the cores with two SITLs.
+INTERVALS_US = {"ATTITUDE": 10_000, "NAMED_VALUE_FLOAT": 40_000}
+FLIGHT_INTERVALS_US = {"LOCAL_POSITION_NED": 10_000}
 UNUSED = ("ATTITUDE_QUATERNION", "GLOBAL_POSITION_INT", "VFR_HUD")  # off: less for both ends to pack and parse
 N_ROTORS = {"quad": 4, "seesaw": 2, "single-rotor": 1}
+RECV_BUFFER_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 STARTUP_TIMEOUT_S = 120.0  # guard: the first start compiles (or loads) the numba cache
 STEP_TIMEOUT_S = 300.0  # guard for any one wait on simulated time
 
@@ -38,8 +45,8 @@ class TrialVehicle:
         self._release = release
         try:
             gs.connect(timeout=STARTUP_TIMEOUT_S)
-            for name in MEASURED + UNUSED:
-                interval = TELEMETRY_INTERVAL_US if name in MEASURED else -1
+            intervals = {**INTERVALS_US, **(FLIGHT_INTERVALS_US if protocol.flight else {}), **dict.fromkeys(UNUSED, -1)}
+            for name, interval in intervals.items():
                 gs.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, getattr(MAV, f"MAVLINK_MSG_ID_{name}"), interval)
             if protocol.fan_placement is not None:
                 from sitl.process import FAN_PLACEMENTS
@@ -125,6 +132,9 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str) -> T
     """A `flightstack sitl` process of the trial's vehicle, sending to a free loopback port; the
     vehicle's own logs (.tlog of every message, .ulg of every loop signal) go to `log_dir`."""
     gs = GroundStation.open("udpin:127.0.0.1:0")
+    # 100 Hz telemetry from a SITL many times faster than real time comes in bursts that overflow
+    # the default socket buffer (~200 kB, a few hundred datagrams): dropped acks cost a resend
+    gs.conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECV_BUFFER_BYTES)
     port = gs.conn.port.getsockname()[1]
     stderr = tempfile.TemporaryFile()
     proc = subprocess.Popen(
