@@ -17,8 +17,8 @@ import numpy as np
 
 from sitl.world import QUAD_HOVER_POINT, SYNC_TICKS, World, run_ticks
 
-HOVER_THROTTLE = 0.553  # calm-air hover of the shipped quad (see tests/sitl/test_physics_body.py)
-HOVER_SPEED = 1350.0  # rad/s, near the hover rotor speed
+HOVER_THROTTLE = 0.535  # calm-air hover of the shipped quad, out of ground effect (tests/sitl/test_physics_body.py)
+HOVER_SPEED = 1350.0  # rad/s, the hover rotor speed
 
 
 def main() -> None:
