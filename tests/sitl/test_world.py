@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sitl.config import ConfigError
+from sitl.environment.fan import P_STEP_US
 from sitl.physics import layout as L
 from sitl.physics.rotor import ground_effect
 from sitl.world import TARE_US, World, world_tick
@@ -139,3 +140,22 @@ def test_bad_arguments_and_overrides_fail_naming_the_key():
         w.advance(1, [0.5, 0.5])
     with pytest.raises(ValueError, match="placement"):
         w.set_fan_placement("above")
+
+
+def test_fan_schedule_drops_thrust_at_the_top_and_it_recovers_after():
+    """The paper's open-loop run: thrust falls at peak inflow and returns once the air settles."""
+    w = World("single-rotor", 9, lock_level=True)
+    w.advance(2000, [0.48])
+    calm = w.truth().rotor_thrust[0]
+    w.start_fan_schedule()
+    trace = []
+    for _ in range(w.fan_schedule_duration_us // 10_000):
+        w.advance(10, [0.48])
+        trace.append(w.truth().rotor_thrust[0])
+    trace = np.array(trace)
+    step = int(w.fan.params[P_STEP_US]) // 10_000  # schedule step length in 10 ms frames
+    top = trace[10 * step : 11 * step]  # the 100 % hold after ten ascending steps
+    assert top.mean() < 0.6 * calm
+    assert np.std(top) > 0.02 * calm  # turbulent, fluctuating thrust at the top
+    settled = trace[-100:]  # the last second of the schedule's settled air
+    assert settled.mean() == pytest.approx(calm, rel=0.02)
