@@ -19,6 +19,7 @@ ARM_AT_US = 10_000_000  # chosen: leaves a ground station time to connect while 
 FIRST_START_US = 18_000_000  # chosen: 8 s after arming to level the rig or take off and settle
 SLOT_US = 100_000  # the SITL's start alignment (sitl.process.SCHEDULE_ALIGN_US)
 SLOT_MARGIN_US = 90_000  # send a start this long before the slot wanted (< SLOT_US)
+TAIL_US = 200_000  # telemetry past the last run's window, so every stream covers all of it
 
 
 class Vehicle(Interface):
@@ -68,7 +69,7 @@ def fly(v: Vehicle, protocol: Protocol, mode: str, runs: int, on_run: Callable[[
             starts.append(v.wait_start(0))
         else:
             starts.append(starts[0] + k * run_us)
-        v.run_until(starts[-1] + run_us)
+        v.run_until(starts[-1] + run_us + (TAIL_US if k == runs - 1 else 0))
         on_run(k)
     if protocol.flight:
         v.set_mode("LAND")

@@ -1,0 +1,66 @@
+"""`flightstack trial`: the summary schema of issue 5, and `--direct` giving the numbers of MAVLink.
+
+Both ways fly the same absolute simulated timeline and the SITL starts every disturbance on the
+instant the script asks for, so the numbers agree to the float32 rounding of the wire; the stated
+tolerance (2 % relative, or one BNO055 quantum of 1/16 deg, 0.05 percentage points, 1 mm) also
+covers a ground station answering a frame late on a loaded machine.
+"""
+
+import json
+
+import pytest
+
+from flightstack.cli import main
+
+MODE_KEYS = {
+    "runs", "max_abs_pitch_deg", "mean_abs_pitch_deg", "runs_hit_limit", "net_thrust_rise_pct",
+    "mean_norm_error", "peak_norm_error", "rms_error_m", "max_error_m",
+}
+ABS_TOL = {"max_abs_pitch_deg": 1 / 16, "mean_abs_pitch_deg": 1 / 16, "net_thrust_rise_pct": 0.05,
+           "rms_error_m": 1e-3, "max_error_m": 1e-3, "mean_error_m": 1e-3}
+
+
+def fly(tmp_path, name, runs, *extra):
+    out = tmp_path / ("direct" if "--direct" in extra else "mavlink")
+    assert main(["trial", name, "--runs", str(runs), "--seed", "3", "--workers", "2", "--out", str(out), "--quiet", *extra]) == 0
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def assert_same(a, b):
+    assert a["fraction_thrust_below_classic"] == pytest.approx(b["fraction_thrust_below_classic"], abs=0.02)
+    for mode in ("thrust", "classic"):
+        assert a["modes"][mode]["starts_s"] == b["modes"][mode]["starts_s"]
+        for key, va in a["modes"][mode].items():
+            vb = b["modes"][mode][key]
+            if isinstance(va, float):
+                assert va == pytest.approx(vb, rel=0.02, abs=ABS_TOL.get(key, 0.005)), (mode, key)
+            else:
+                assert va == vb, (mode, key)
+
+
+@pytest.mark.parametrize("name, runs", [("seesaw-ground-effect", 2), ("hover-over-fan", 1)])
+def test_direct_gives_the_numbers_of_mavlink_and_the_schema(tmp_path, name, runs):
+    out, direct = fly(tmp_path, name, runs, "--direct")
+    _, mavlink = fly(tmp_path, name, runs)
+    assert_same(direct, mavlink)
+    # the schema: top level, and every figure per controller (null where the trial does not measure it)
+    assert {"trial", "seed", "fraction_thrust_below_classic", "modes"} <= direct.keys()
+    assert direct["trial"] == name and direct["seed"] == 3 and set(direct["modes"]) == {"thrust", "classic"}
+    flight = name == "hover-over-fan"
+    for m in direct["modes"].values():
+        assert MODE_KEYS <= m.keys() and m["runs"] == runs
+        assert (m["runs_hit_limit"] is None) == flight
+        assert (m["net_thrust_rise_pct"] is None) == flight
+        assert all((m[k] is None) != flight for k in ("mean_norm_error", "peak_norm_error", "rms_error_m", "max_error_m"))
+    assert (direct["fraction_thrust_below_classic"] is None) != flight
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header[:2] == ["tau_s", "disturbance"] and "classic_pitch_mean_deg" in header
+    pngs = {p.name for p in out.glob("*.png")}
+    assert {"pitch.png", "thrust.png"} <= pngs
+    assert ("norm_error.png" in pngs) == flight and ("net_thrust.png" in pngs) != flight
+
+
+def test_bad_modes_are_refused_before_anything_flies(tmp_path, capsys):
+    assert main(["trial", "hover-over-fan", "--modes", "thrust,fast", "--out", str(tmp_path / "x")]) == 2
+    assert "--modes" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
