@@ -52,6 +52,7 @@ class Commander:
         self.reached: list[int] = []  # mission items reached, for MISSION_ITEM_REACHED
         self.loadcells_ok: tuple[bool, ...] = (True,) * fc.n_rotors
         self.taking_off = False
+        self.landed = True  # ArduCopter's land_complete: set at arming and at the landing, cleared by take-off
         self.setpoint: PositionSetpoint | None = None  # the last position set-point given to the controller
         self._t_us = 0
         self._carrot: Vec3 | None = None
@@ -107,6 +108,7 @@ class Commander:
         self._yaw = st.yaw
         self._hold_here()
         self.fc.set_armed(True)
+        self.landed = True
         self._ground_since = None
         self._say(6, "Arming motors")
 
@@ -124,12 +126,13 @@ class Commander:
             raise CommandRefused("Takeoff: not armed", temporary=True)
         if not (math.isfinite(alt_m) and 0.0 < alt_m <= self.params["CMD_MAX_DIST"]):
             raise CommandRefused(f"Takeoff altitude {alt_m!r} m out of range")
-        if not self.on_ground():
+        if not self.landed:
             raise CommandRefused("Takeoff: already flying")
         p = self.fc.state.position
         self._goal = (p[0], p[1], self.home[2] - alt_m)
         self._velocity = None
         self.taking_off = True
+        self.landed = False
 
     def goto(self, ned: Vec3, yaw: float | None = None) -> None:
         """GUIDED position set-point (SET_POSITION_TARGET_*, DO_REPOSITION)."""
@@ -206,8 +209,11 @@ class Commander:
         return None
 
     def on_ground(self) -> bool:
-        if self.vehicle in RIG_VEHICLES:
-            return not self.fc.armed
+        """Landed (disarmed, or armed and not yet taken off, or landed and not yet disarmed)."""
+        return not self.fc.armed or self.landed
+
+    def _resting(self) -> bool:
+        """The estimate says the vehicle sits on the ground at home height, not moving vertically."""
         st = self.fc.state
         return (self.home[2] - st.position[2]) < ON_GROUND_ALT_M and abs(st.velocity[2]) < ON_GROUND_VZ
 
@@ -326,11 +332,14 @@ class Commander:
         return leg is not None and (leg.kind == "land" or (leg.kind == "rtl" and self._rtl_phase == 2))
 
     def _detect_landing(self, t_us: int) -> None:
-        if not (self._landing_now() and self.on_ground()):
+        if self.landed and self.home[2] - self.fc.state.position[2] > 2 * ON_GROUND_ALT_M:
+            self.landed = False  # climbed away in a position mode (GUIDED goto, AUTO) without a take-off command
+        if not (self._landing_now() and self._resting()):
             self._ground_since = None
             return
         if self._ground_since is None:
             self._ground_since = t_us
+            self.landed = True  # touchdown; the motors stop after CMD_DISARM_DLY
         if t_us - self._ground_since >= float(self.params["CMD_DISARM_DLY"]) * 1e6:
             if self.mode is Mode.AUTO and self.executor is not None:
                 self.executor.update(t_us, self.fc.state.position, True, float(self.params["CMD_WP_RADIUS"]))

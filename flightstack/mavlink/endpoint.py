@@ -65,6 +65,7 @@ class Endpoint:
         self._last_text: dict[str, int] = {}
         self._last_home = None
         self._last_item = None
+        self._last_landed = None
         self._handlers: dict[str, Callable] = {
             "HEARTBEAT": self._heartbeat,
             "PARAM_REQUEST_LIST": lambda m, r: self.params.request_list(r),
@@ -171,6 +172,10 @@ class Endpoint:
         if self.cmd.current_item != self._last_item:
             self._last_item = self.cmd.current_item
             self.broadcast(self.builder.mission_current(t_us))
+        landed = self.builder.landed_state()
+        if landed != self._last_landed:  # at once, not at the next 1 Hz EXTENDED_SYS_STATE
+            self._last_landed = landed
+            self.broadcast(self.builder.extended_sys_state(t_us))
         if self.cmd.home != self._last_home:
             self._last_home = self.cmd.home
             self.broadcast(self.builder.home_position(t_us))
