@@ -35,7 +35,7 @@ def _save(fig, out: Path, name: str) -> Path:
 
 def pitch(protocol: Protocol, a: Analysis, out: Path) -> Path:
     modes = list(a.aligned)
-    fig, axes = plt.subplots(len(modes), 1, figsize=(8, 2.8 * len(modes)), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(modes), 1, figsize=(8, 2.8 * len(modes)), sharex=True, sharey=True, squeeze=False)
     for ax, mode in zip(axes[:, 0], modes):
         p = a.aligned[mode].pitch_deg
         m, s = p.mean(axis=0), p.std(axis=0)
@@ -51,7 +51,7 @@ def pitch(protocol: Protocol, a: Analysis, out: Path) -> Path:
 
 def thrust(protocol: Protocol, a: Analysis, out: Path) -> Path:
     modes = list(a.aligned)
-    fig, axes = plt.subplots(len(modes), 1, figsize=(8, 2.8 * len(modes)), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(modes), 1, figsize=(8, 2.8 * len(modes)), sharex=True, sharey=True, squeeze=False)
     for ax, mode in zip(axes[:, 0], modes):
         t = a.aligned[mode].thrust
         for k in range(t.shape[2]):

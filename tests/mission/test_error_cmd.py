@@ -10,7 +10,8 @@ MAV = tlog.MAV
 
 
 def write_flight(w, offsets, starts_us, target=None):
-    """A vehicle log at 50 Hz: north offset `offsets(t_s)` from (0, 0, -1), disturbance announcements."""
+    """A vehicle log at 50 Hz: north offset `offsets(t_s)` from (0, 0, -1), disturbance announcements
+    worded as flightstack sitl words them."""
     w.heartbeat()
     if target is not None:
         w.send(MAV.MAVLink_position_target_local_ned_message(0, MAV.MAV_FRAME_LOCAL_NED, 0, *target, 0, 0, 0, 0, 0, 0, 0, 0))
@@ -18,7 +19,7 @@ def write_flight(w, offsets, starts_us, target=None):
     for k in range(0, 50 * 80):
         t_ms = 20 * k
         if announced and t_ms * 1000 >= announced[0]:
-            w.send(MAV.MAVLink_statustext_message(6, f"SIM: fan schedule started t_us={announced.pop(0)}".encode()))
+            w.send(MAV.MAVLink_statustext_message(6, f"fan schedule started at t_us={announced.pop(0)}".encode()))
         w.send(MAV.MAVLink_local_position_ned_message(t_ms, offsets(t_ms / 1000), 0.0, -1.0, 0, 0, 0))
     w.close()
 

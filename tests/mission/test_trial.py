@@ -11,6 +11,7 @@ import json
 import pytest
 
 from flightstack.cli import main
+from mission import error_cmd, tlog
 
 MODE_KEYS = {
     "runs", "max_abs_pitch_deg", "mean_abs_pitch_deg", "runs_hit_limit", "net_thrust_rise_pct",
@@ -38,11 +39,24 @@ def assert_same(a, b):
                 assert va == vb, (mode, key)
 
 
+def error_from_sitl_tlogs(out):
+    """`flightstack error` on the tlogs the two SITL processes recorded themselves."""
+    logs = [tlog.read(next((out / f"logs-{mode}").glob("*.tlog"))) for mode in ("thrust", "classic")]
+    figures, fraction, _, _ = error_cmd.compare(logs, ["thrust", "classic"], None, None, 100.0)
+    return figures, fraction
+
+
 @pytest.mark.parametrize("name, runs", [("seesaw-ground-effect", 2), ("hover-over-fan", 1)])
 def test_direct_gives_the_numbers_of_mavlink_and_the_schema(tmp_path, name, runs):
     out, direct = fly(tmp_path, name, runs, "--direct")
-    _, mavlink = fly(tmp_path, name, runs)
+    mavlink_out, mavlink = fly(tmp_path, name, runs)
     assert_same(direct, mavlink)
+    if name == "hover-over-fan":  # the vehicle's own logs tell the same story as the trial's telemetry
+        figures, fraction = error_from_sitl_tlogs(mavlink_out)
+        assert fraction == mavlink["fraction_thrust_below_classic"]
+        for mode, f in figures.items():
+            assert f.rms_error_m == pytest.approx(mavlink["modes"][mode]["rms_error_m"], rel=1e-9)
+            assert f.mean_norm_error == pytest.approx(mavlink["modes"][mode]["mean_norm_error"], rel=1e-9)
     # the schema: top level, and every figure per controller (null where the trial does not measure it)
     assert {"trial", "seed", "fraction_thrust_below_classic", "modes"} <= direct.keys()
     assert direct["trial"] == name and direct["seed"] == 3 and set(direct["modes"]) == {"thrust", "classic"}
