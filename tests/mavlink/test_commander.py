@@ -1,0 +1,157 @@
+"""The commander as a pure state machine on the kinematic fake: set-point trajectory, pre-arm
+checks, take-off / landing / RTL, failsafes, rigs. Simulated time only."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from flightstack.commander.commander import CommandRefused, Commander
+from flightstack.commander.geo import GeoOrigin
+from flightstack.commander.modes import Mode
+from flightstack.commander.trajectory import step_toward
+from mavlink_fakes import FRAME_US, FakeFC, FakeWorld
+from mavlink_harness import HOME, fake_params
+
+
+class Rig:
+    """Commander + fake controller + kinematic world, stepped frame by frame."""
+
+    def __init__(self, vehicle: str = "quad") -> None:
+        self.params = fake_params()
+        self.fc = FakeFC(self.params, 4 if vehicle == "quad" else 2)
+        self.world = FakeWorld()
+        self.cmd = Commander(self.fc, self.params, vehicle, HOME)
+        self.mocap = True
+        self.run(0.1)
+
+    def run(self, seconds: float) -> None:
+        for _ in range(int(round(seconds * 1e6 / FRAME_US))):
+            t = self.world.t_us
+            if self.mocap:
+                for s in self.world.poll_mocap():
+                    self.fc.on_mocap(s)
+                    self.cmd.on_mocap(t)
+            self.cmd.step(t)
+            self.world.advance(self.fc)
+
+    def airborne(self, alt: float = 1.0) -> None:
+        self.cmd.set_mode(Mode.GUIDED)
+        self.cmd.arm()
+        self.cmd.takeoff(alt)
+        self.run(4.0)
+        assert self.world.position[2] == pytest.approx(-alt, abs=0.02)
+
+    def texts(self) -> str:
+        return "\n".join(t for _, t in self.cmd.texts)
+
+
+def test_carrot_moves_at_the_speed_limits_and_stops_on_the_goal():
+    c, v = step_toward((0.0, 0.0, 0.0), (3.0, 4.0, -1.0), 0.1, 1.0, 0.5, 0.2)
+    assert c == pytest.approx((0.06, 0.08, -0.05)) and v == pytest.approx((0.6, 0.8, -0.5))
+    c, _ = step_toward((0.0, 0.0, 0.0), (0.01, 0.0, 0.01), 0.1, 1.0, 0.5, 0.2)
+    assert c == (0.01, 0.0, 0.01)
+
+
+def test_geo_origin_round_trip():
+    lat, lon, alt = HOME.to_global((10.0, -5.0, -2.0))
+    assert HOME.to_ned_xy(lat, lon) == pytest.approx((10.0, -5.0), abs=1e-6)
+    assert alt == pytest.approx(HOME.alt_m + 2.0)
+    with pytest.raises(ValueError):
+        GeoOrigin(91.0, 0.0, 0.0)
+
+
+def test_prearm_checks_refuse_with_reasons():
+    r = Rig()
+    r.mocap = False
+    r.run(1.0)
+    with pytest.raises(CommandRefused, match="no mocap") as e:
+        r.cmd.arm()
+    assert e.value.temporary
+    r.mocap = True
+    r.run(0.1)
+    r.cmd.set_loadcell_health(2, False)
+    with pytest.raises(CommandRefused, match="load cell 2"):
+        r.cmd.arm()
+    assert r.fc.healthy[2] is False
+    r.cmd.set_loadcell_health(2, True)
+    r.cmd.set_mode(Mode.AUTO)
+    with pytest.raises(CommandRefused, match="AUTO does not allow arming"):
+        r.cmd.arm()
+    assert not r.fc.armed
+    r.cmd.arm(force=True)  # ArduPilot's force-arm skips the checks
+    assert r.fc.armed
+
+
+def test_takeoff_hold_and_land_with_auto_disarm():
+    r = Rig()
+    with pytest.raises(CommandRefused, match="GUIDED"):
+        r.cmd.takeoff(1.0)
+    r.cmd.set_mode(Mode.GUIDED)
+    with pytest.raises(CommandRefused, match="not armed"):
+        r.cmd.takeoff(1.0)
+    r.cmd.arm()
+    for bad in (math.nan, -1.0, 1e6):
+        with pytest.raises(CommandRefused):
+            r.cmd.takeoff(bad)
+    r.cmd.takeoff(1.0)
+    r.run(0.5)
+    assert r.cmd.setpoint.velocity[2] == pytest.approx(-r.params["CMD_SPEED_UP"])  # climbing at the limit
+    r.run(3.5)
+    assert not r.cmd.on_ground() and not r.cmd.taking_off
+    with pytest.raises(CommandRefused, match="already flying"):
+        r.cmd.takeoff(2.0)
+    with pytest.raises(CommandRefused, match="in flight"):
+        r.cmd.disarm()
+    r.cmd.set_mode(Mode.LAND)
+    r.run(6.0)
+    assert not r.fc.armed and r.cmd.on_ground()
+    assert "Landed: disarming" in r.texts()
+
+
+def test_rtl_climbs_returns_and_lands_at_home():
+    r = Rig()
+    r.airborne(0.5)
+    r.cmd.goto((2.0, 1.0, -0.5))
+    r.run(8.0)
+    r.cmd.set_mode(Mode.RTL)
+    lowest = 0.0
+    for _ in range(200):
+        r.run(0.1)
+        lowest = min(lowest, r.world.position[2])
+        if not r.fc.armed:
+            break
+    assert lowest == pytest.approx(-r.params["CMD_RTL_ALT"], abs=0.03)  # climbed to RTL altitude first
+    assert math.hypot(*r.world.position[:2]) < 0.05 and not r.fc.armed
+
+
+@pytest.mark.parametrize("action, mode", [(1, Mode.RTL), (5, Mode.LAND), (0, Mode.GUIDED)])
+def test_gcs_failsafe(action, mode):
+    r = Rig()
+    r.params.set("FS_GCS_ENABLE", action)
+    r.cmd.on_gcs_heartbeat(r.world.t_us)
+    r.airborne()
+    r.run(r.params["FS_GCS_TIMEOUT"] + 0.5)  # no more heartbeats
+    assert r.cmd.mode is mode
+    assert ("GCS failsafe" in r.texts()) == bool(action)
+
+
+def test_mocap_loss_in_flight_lands():
+    r = Rig()
+    r.airborne()
+    r.mocap = False
+    r.run(r.params["FS_EKF_TIMEOUT"] + 0.1)
+    assert r.cmd.mode is Mode.LAND
+    assert "EKF failsafe" in r.texts()
+
+
+def test_rigs_fly_stabilize_only():
+    r = Rig("seesaw")
+    with pytest.raises(CommandRefused, match="not available"):
+        r.cmd.set_mode(Mode.GUIDED)
+    r.cmd.arm()  # no mocap or level check on a rig
+    r.run(0.1)
+    sp = r.fc.attitude_setpoint
+    assert (sp.roll, sp.pitch, sp.thrust) == (0.0, 0.0, r.params["ATT_THR_DEF"])
+    assert r.fc.position_setpoint is None
