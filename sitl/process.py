@@ -151,6 +151,7 @@ class Sitl:
         if runner is None:
             from sitl.lockstep import Lockstep as runner  # compiled frame: imported with the world it runs
 
+        self.world = world
         self.fc = fc
         self.params = params
         self.speed = speed
@@ -196,9 +197,21 @@ class Sitl:
         self.endpoint.t_us = self.lockstep.t_us
         self.lockstep.step_frame()
         t = self.lockstep.t_us
+        self._loadcell_health()
         self.endpoint.send_telemetry(t)
         if self.ulog is not None:
             self._log_frame(t)
+
+    def _loadcell_health(self) -> None:
+        """The ADC's per-cell health flags (saturated, stuck) reach the commander, which drops that
+        rotor to bypass and refuses to arm on it, as on hardware."""
+        samples = self.world.poll_loadcell()
+        if not samples:
+            return
+        for rotor, (now, was) in enumerate(zip(samples[-1].healthy, self.commander.loadcells_ok)):
+            if now != was:
+                self.commander.set_loadcell_health(rotor, now)
+                self.endpoint.say(4 if not now else 6, f"load cell {rotor} {'healthy' if now else 'UNHEALTHY'}")
 
     def _log_frame(self, t_us: int) -> None:
         s, st, sp = self.fc.signals, self.fc.state, self.commander.setpoint

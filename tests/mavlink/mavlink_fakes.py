@@ -80,6 +80,9 @@ class FakeWorld:
         self.position = (0.0, 0.0, 0.0)
         self.calls: list[tuple] = []
 
+    def poll_loadcell(self) -> list:
+        return []
+
     def poll_mocap(self) -> list[MocapSample]:
         return [MocapSample(self.t_us, self.position, (1.0, 0.0, 0.0, 0.0))]
 
