@@ -74,9 +74,9 @@ def mavproxy(sitl, tmp_path):
 def test_mavproxy_params_guided_takeoff_and_auto_mission(mavproxy):
     mp, proc = mavproxy
     mp.expect("online system 1", STARTUP_S)
-    t0 = time.monotonic()
-    line = mp.expect("Received", 10)  # "Received N parameters": the FTP NAK made it fall back at once
-    assert time.monotonic() - t0 < 5.0, "parameter download slower than 5 s"
+    # "Received N parameters" within the 5 s the issue allows (a guard: the FTP NAK makes MAVProxy
+    # fall back to PARAM_REQUEST_LIST at once instead of after ~11 s)
+    line = mp.expect("Received", 5.0)
     n = int(line.split("Received")[1].split()[0])
     assert n > 50
     mp.send("param set TFB_ENABLE 0")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import pytest
 from pymavlink import mavutil
 
 MAV = mavutil.mavlink
@@ -175,3 +176,33 @@ def test_fan_schedule_starts_on_a_100ms_boundary_and_is_announced(fake_vehicle, 
     started = [c for c in calls if c[0] == "start_fan_schedule"]
     assert [c[1] for c in started] == [t_us]
     assert v.param_value == 1.0
+
+
+def test_request_data_stream_sets_a_group_rate(fake_vehicle, gcs):
+    gcs.mav.request_data_stream_send(1, 1, MAV.MAV_DATA_STREAM_EXTRA1, 4, 1)  # ATTITUDE group at 4 Hz
+    gcs.wait("ATTITUDE")
+    stamps = [gcs.wait("ATTITUDE").time_boot_ms for _ in range(12)]
+    gaps = sorted(b - a for a, b in zip(stamps, stamps[1:]))
+    assert gaps[len(gaps) // 2] == 250
+    gcs.mav.request_data_stream_send(1, 1, MAV.MAV_DATA_STREAM_EXTRA1, 4, 0)  # stop it
+    assert gcs.command(MAV.MAV_CMD_GET_HOME_POSITION).result == MAV.MAV_RESULT_ACCEPTED
+    gcs.wait("HEARTBEAT")
+    t_stop = gcs.wait("LOCAL_POSITION_NED").time_boot_ms
+    with pytest.raises(AssertionError):
+        gcs.wait("ATTITUDE", lambda m: m.time_boot_ms > t_stop, timeout=1.0)
+
+
+def test_guided_set_points_move_the_vehicle(fake_vehicle, gcs):
+    assert gcs.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4).result == MAV.MAV_RESULT_ACCEPTED
+    assert gcs.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == MAV.MAV_RESULT_ACCEPTED
+    assert gcs.command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 1.0).result == MAV.MAV_RESULT_ACCEPTED
+    gcs.wait("GLOBAL_POSITION_INT", lambda m: m.relative_alt > 950, timeout=30)
+    gcs.mav.set_position_target_local_ned_send(0, 1, 1, MAV.MAV_FRAME_LOCAL_NED, 0b110111111000,
+                                               1.0, -0.5, -1.5, 0, 0, 0, 0, 0, 0, 0, 0)
+    m = gcs.wait("LOCAL_POSITION_NED", lambda m: math.dist((m.x, m.y, m.z), (1.0, -0.5, -1.5)) < 0.02, timeout=30)
+    lat = int((HOME_ITEM[6] + 2e-6) * 1e7)
+    gcs.mav.command_int_send(1, 1, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, MAV.MAV_CMD_DO_REPOSITION, 0, 0,
+                             -1, 0, 0, math.nan, lat, int(HOME_ITEM[7] * 1e7), 2.0)
+    assert gcs.wait("COMMAND_ACK", lambda m: m.command == MAV.MAV_CMD_DO_REPOSITION).result == MAV.MAV_RESULT_ACCEPTED
+    m = gcs.wait("GLOBAL_POSITION_INT", lambda m: abs(m.lat - lat) < 3 and abs(m.relative_alt - 2000) < 20, timeout=30)
+    assert abs(m.lon - int(HOME_ITEM[7] * 1e7)) < 3
