@@ -64,3 +64,19 @@ def test_bad_arguments_fail_with_a_clear_message(tmp_path, args, message):
                           str(tmp_path), *args], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2
     assert message in out.stderr
+
+
+def test_parameter_file_then_param_options(tmp_path):
+    from flightstack.cli import build_parser
+    from sitl.process import build
+
+    path = tmp_path / "p.toml"
+    path.write_text("TFB_ENABLE = 0\nSIM_FAN_THR = 30.0\nFS_GCS_ENABLE = 5\n")
+    args = build_parser().parse_args(["sitl", "--params", str(path), "--param", "SIM_FAN_THR=45",
+                                      "--mavlink", "udpout:127.0.0.1:9", "--log-dir", str(tmp_path)])
+    sim = build(args)
+    try:
+        assert (sim.params["TFB_ENABLE"], sim.params["SIM_FAN_THR"], sim.params["FS_GCS_ENABLE"]) == (0, 45.0, 5)
+        assert sim.world.fan.throttle_percent == pytest.approx(45.0)  # the SIM_ knob reached the world
+    finally:
+        sim.close()
