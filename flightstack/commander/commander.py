@@ -14,10 +14,12 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+from flightstack.commander.arming import prearm_problem
 from flightstack.commander.executor import Leg, MissionExecutor
+from flightstack.commander.failsafe import Failsafes
 from flightstack.commander.geo import GeoOrigin
 from flightstack.commander.mission import MissionItem
-from flightstack.commander.modes import ARMABLE, RIG_VEHICLES, Mode, modes_for
+from flightstack.commander.modes import RIG_VEHICLES, Mode, modes_for
 from flightstack.commander.trajectory import distance, step_toward
 from flightstack.params import ParamTable
 from flightstack.types import AttitudeSetpoint, PositionSetpoint, Vec3
@@ -65,20 +67,15 @@ class Commander:
         self._rtl_z: float | None = None
         self._next_item = 1  # where AUTO starts (MISSION_SET_CURRENT before the start)
         self._ground_since: int | None = None
-        self._last_mocap_us: int | None = None
-        self._last_gcs_us: int | None = None
-        self._gcs_failsafe = False
-        self._ekf_failsafe = False
+        self.failsafes = Failsafes(params)
 
     # -- inputs ----------------------------------------------------------------------------------
     def on_mocap(self, t_us: int) -> None:
-        self._last_mocap_us = t_us
+        self.failsafes.mocap(t_us)
 
     def on_gcs_heartbeat(self, t_us: int) -> None:
-        self._last_gcs_us = t_us
-        if self._gcs_failsafe:
-            self._gcs_failsafe = False
-            self._say(6, "GCS link regained")
+        for severity, text, _ in self.failsafes.gcs_heartbeat(t_us):
+            self._say(severity, text)
 
     def set_loadcell_health(self, rotor: int, ok: bool) -> None:
         cells = list(self.loadcells_ok)
@@ -193,20 +190,9 @@ class Commander:
 
     # -- state -----------------------------------------------------------------------------------
     def prearm_problem(self) -> str | None:
-        if self.mode not in ARMABLE:
-            return f"mode {self.mode.name} does not allow arming"
-        if not all(self.loadcells_ok):
-            bad = [i for i, ok in enumerate(self.loadcells_ok) if not ok]
-            return f"load cell {bad[0]} unhealthy"
-        if self.vehicle in RIG_VEHICLES:
-            return None
-        if not self.mocap_fresh():
-            return "no mocap position"
         st = self.fc.state
-        tilt = float(self.params["CMD_ARM_TILT"])
-        if abs(st.roll) > tilt or abs(st.pitch) > tilt:
-            return f"not level (roll {math.degrees(st.roll):.1f}, pitch {math.degrees(st.pitch):.1f} deg)"
-        return None
+        return prearm_problem(self.mode, self.vehicle, self.loadcells_ok, self.mocap_fresh(), st.roll, st.pitch,
+                              float(self.params["CMD_ARM_TILT"]))
 
     def on_ground(self) -> bool:
         """Landed (disarmed, or armed and not yet taken off, or landed and not yet disarmed)."""
@@ -380,28 +366,14 @@ class Commander:
             self._say(4, f"Mission: {e}")
 
     def _check_failsafes(self, t_us: int) -> None:
-        if self.vehicle in RIG_VEHICLES or self.on_ground():
-            return
-        action = int(self.params["FS_GCS_ENABLE"])
-        timeout_us = float(self.params["FS_GCS_TIMEOUT"]) * 1e6
-        if (action and not self._gcs_failsafe and self._last_gcs_us is not None
-                and t_us - self._last_gcs_us > timeout_us):
-            self._gcs_failsafe = True
-            self._say(2, "GCS failsafe: " + ("land" if action == 5 else "RTL"))
-            self._enter(Mode.LAND if action == 5 else Mode.RTL)
-        if self.mode is not Mode.STABILIZE and not self.mocap_fresh():
-            if not self._ekf_failsafe:
-                self._ekf_failsafe = True
-                self._say(2, "EKF failsafe: mocap position lost")
-                if int(self.params["FS_EKF_ACTION"]) == 1:
-                    self._enter(Mode.LAND)
-        elif self._ekf_failsafe and self.mocap_fresh():
-            self._ekf_failsafe = False
-            self._say(6, "EKF failsafe cleared: mocap back")
+        in_flight = self.vehicle not in RIG_VEHICLES and not self.on_ground()
+        for severity, text, mode in self.failsafes.check(t_us, in_flight, self.mode is not Mode.STABILIZE):
+            self._say(severity, text)
+            if mode is not None:
+                self._enter(mode)
 
     def mocap_fresh(self) -> bool:
-        timeout_us = float(self.params["FS_EKF_TIMEOUT"]) * 1e6
-        return self._last_mocap_us is not None and self._t_us - self._last_mocap_us <= timeout_us
+        return self.failsafes.mocap_fresh(self._t_us)
 
     def _require_guided_flight(self) -> None:
         if self.mode is not Mode.GUIDED:

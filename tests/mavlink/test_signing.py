@@ -71,4 +71,4 @@ def test_unsigned_heartbeat_is_admitted(signed_vehicle, gcs):
     gcs.heartbeat()
     gcs.conn.setup_signing(KEY, sign_outgoing=True)
     _settles(gcs, signed_vehicle)
-    assert signed_vehicle.sim.commander._last_gcs_us is not None
+    assert signed_vehicle.sim.commander.failsafes.last_gcs_us is not None

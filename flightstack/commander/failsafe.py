@@ -1,0 +1,55 @@
+"""Failsafes as ArduCopter has them: GCS heartbeat loss (FS_GCS_ENABLE, FS_GCS_TIMEOUT) and loss of
+the external position source (FS_EKF_ACTION after FS_EKF_TIMEOUT without mocap). Each latches once
+and clears when its source returns; `check` says what to announce and which mode to enter."""
+
+from __future__ import annotations
+
+from flightstack.commander.modes import Mode
+from flightstack.params import ParamTable
+
+Event = tuple[int, str, Mode | None]  # (MAV_SEVERITY, text, mode to enter or None)
+CRITICAL, INFO = 2, 6
+
+
+class Failsafes:
+    def __init__(self, params: ParamTable) -> None:
+        self.params = params
+        self.last_gcs_us: int | None = None  # none until a GCS has been heard: no failsafe before
+        self.last_mocap_us: int | None = None
+        self.gcs_lost = False
+        self.mocap_lost = False
+
+    def gcs_heartbeat(self, t_us: int) -> list[Event]:
+        self.last_gcs_us = t_us
+        if self.gcs_lost:
+            self.gcs_lost = False
+            return [(INFO, "GCS link regained", None)]
+        return []
+
+    def mocap(self, t_us: int) -> None:
+        self.last_mocap_us = t_us
+
+    def mocap_fresh(self, t_us: int) -> bool:
+        timeout_us = float(self.params["FS_EKF_TIMEOUT"]) * 1e6
+        return self.last_mocap_us is not None and t_us - self.last_mocap_us <= timeout_us
+
+    def check(self, t_us: int, in_flight: bool, needs_position: bool) -> list[Event]:
+        """Events for this frame; only a vehicle in flight reacts (on the ground nothing is lost)."""
+        if not in_flight:
+            return []
+        events: list[Event] = []
+        action = int(self.params["FS_GCS_ENABLE"])
+        silence_us = float(self.params["FS_GCS_TIMEOUT"]) * 1e6
+        if action and not self.gcs_lost and self.last_gcs_us is not None and t_us - self.last_gcs_us > silence_us:
+            self.gcs_lost = True
+            mode = Mode.LAND if action == 5 else Mode.RTL
+            events.append((CRITICAL, f"GCS failsafe: {mode.name}", mode))
+        fresh = self.mocap_fresh(t_us)
+        if needs_position and not fresh and not self.mocap_lost:
+            self.mocap_lost = True
+            land = int(self.params["FS_EKF_ACTION"]) == 1
+            events.append((CRITICAL, "EKF failsafe: mocap position lost", Mode.LAND if land else None))
+        elif self.mocap_lost and fresh:
+            self.mocap_lost = False
+            events.append((INFO, "EKF failsafe cleared: mocap back", None))
+        return events
