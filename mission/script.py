@@ -56,21 +56,21 @@ def fly(v: Vehicle, protocol: Protocol, mode: str, runs: int, on_run: Callable[[
     else:
         v.set_mode("STABILIZE")
         v.arm()
+    fan = protocol.disturbance == "fan"
     starts: list[int] = []
     for k in range(runs):
-        wanted = FIRST_START_US + k * run_us
-        if protocol.disturbance == "fan":
-            v.run_until(wanted - SLOT_MARGIN_US)
-            v.set_param("SIM_FAN_SEQ", 1)
-            starts.append(v.wait_start(k))
-        elif k == 0:  # the plate's cycles run back to back from one set, as the paper's did
-            v.run_until(wanted - SLOT_MARGIN_US)
-            v.set_param("SIM_PLATE_SEQ", runs)
-            starts.append(v.wait_start(0))
+        wanted = starts[-1] + run_us if starts else FIRST_START_US  # back to back: the next as the last ends
+        sends = fan or k == 0  # the plate's cycles all follow from its one set, as the paper's did
+        v.run_until(wanted - (SLOT_MARGIN_US if sends else 0))
+        if k:
+            on_run(k - 1)
+        if sends:
+            v.set_param(*(("SIM_FAN_SEQ", 1) if fan else ("SIM_PLATE_SEQ", runs)))
+            starts.append(v.wait_start(k if fan else 0))
         else:
-            starts.append(starts[0] + k * run_us)
-        v.run_until(starts[-1] + run_us + (TAIL_US if k == runs - 1 else 0))
-        on_run(k)
+            starts.append(wanted)
+    v.run_until(starts[-1] + run_us + TAIL_US)
+    on_run(runs - 1)
     if protocol.flight:
         v.set_mode("LAND")
         v.wait_disarmed()
