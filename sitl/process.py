@@ -294,23 +294,36 @@ def add_parser(subparsers) -> None:
     p.set_defaults(func=main)
 
 
-def build(args) -> Sitl:
-    from flightstack.controller import FlightController
+def make_params(vehicle: str, params_file: str | None = None, assignments: dict | None = None) -> ParamTable:
+    """The vehicle's whole table: flight stack, commander and SIM_ parameters; a file, then NAME=VALUE sets."""
     from flightstack.params.defs import make_param_table
+
+    params = make_param_table(vehicle)
+    params.add(COMMANDER_PARAMS)
+    params.add(sim_params(vehicle))
+    if params_file:
+        params.load(params_file)
+    params.update(assignments or {})
+    return params
+
+
+def build_sim(vehicle: str, seed: int, urls, params: ParamTable | None = None,
+              home: GeoOrigin | None = None, **options) -> Sitl:
+    """The composition `flightstack sitl` runs (also for in-process use: `urls=[]`, `log_dir=None`)."""
+    from flightstack.controller import FlightController
     from sitl.world import World
 
-    params = make_param_table(args.vehicle)
-    params.add(COMMANDER_PARAMS)
-    params.add(sim_params(args.vehicle))
-    if args.params:
-        params.load(args.params)
-    params.update(dict(args.param))
-    world = World(args.vehicle, seed=args.seed)
-    fc = FlightController(args.vehicle, params)
+    params = params if params is not None else make_params(vehicle)
+    world = World(vehicle, seed=seed)
+    fc = FlightController(vehicle, params)
+    return Sitl(world, fc, params, vehicle, home or _home(DEFAULT_HOME), urls, **options)
+
+
+def build(args) -> Sitl:
+    params = make_params(args.vehicle, args.params, dict(args.param))
     key = key_from_passphrase(args.signing_key) if args.signing_key is not None else None
-    urls = args.mavlink or list(DEFAULT_URLS)
-    return Sitl(world, fc, params, args.vehicle, args.home, urls, signing_key=key, log_dir=args.log_dir,
-                speed=args.speed, duration_s=args.duration)
+    return build_sim(args.vehicle, args.seed, args.mavlink or list(DEFAULT_URLS), params, args.home,
+                     signing_key=key, log_dir=args.log_dir, speed=args.speed, duration_s=args.duration)
 
 
 def main(args) -> int:
