@@ -87,6 +87,7 @@ class Endpoint:
             "FILE_TRANSFER_PROTOCOL": self._ftp,
             "ATT_POS_MOCAP": self._mocap,
             "VISION_POSITION_ESTIMATE": self._mocap,
+            "ODOMETRY": self._mocap,
             "SET_POSITION_TARGET_LOCAL_NED": self._position_target_local,
             "SET_POSITION_TARGET_GLOBAL_INT": self._position_target_global,
         }

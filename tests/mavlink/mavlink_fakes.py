@@ -51,8 +51,8 @@ class FakeFC:
         self.healthy[rotor] = ok
 
     def on_mocap(self, s: MocapSample) -> None:
-        if self.mocap:
-            dt = (s.t_us - self.mocap[-1].t_us) * 1e-6
+        dt = (s.t_us - self.mocap[-1].t_us) * 1e-6 if self.mocap else 0.0
+        if dt > 0.0:
             self._vel = tuple((a - b) / dt for a, b in zip(s.position, self._pos))
         self._pos = s.position
         self.mocap.append(s)

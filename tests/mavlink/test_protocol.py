@@ -206,3 +206,16 @@ def test_guided_set_points_move_the_vehicle(fake_vehicle, gcs):
     assert gcs.wait("COMMAND_ACK", lambda m: m.command == MAV.MAV_CMD_DO_REPOSITION).result == MAV.MAV_RESULT_ACCEPTED
     m = gcs.wait("GLOBAL_POSITION_INT", lambda m: abs(m.lat - lat) < 3 and abs(m.relative_alt - 2000) < 20, timeout=30)
     assert abs(m.lon - int(HOME_ITEM[7] * 1e7)) < 3
+
+
+def test_mocap_from_another_component_reaches_the_controller(fake_vehicle, gcs):
+    gcs.wait("HEARTBEAT")
+    n = len(fake_vehicle.fc.mocap)
+    for send in (lambda: gcs.mav.att_pos_mocap_send(0, [1, 0, 0, 0], 0.0, 0.0, -0.001),
+                 lambda: gcs.mav.vision_position_estimate_send(0, 0.0, 0.0, -0.002, 0, 0, 0),
+                 lambda: gcs.mav.odometry_send(0, MAV.MAV_FRAME_LOCAL_NED, 0, 0.0, 0.0, -0.003, [1, 0, 0, 0], 0, 0, 0,
+                                               0, 0, 0, [math.nan] * 21, [math.nan] * 21)):
+        send()  # unstamped (0): taken at arrival, one frame apart so each is newer than the last
+        assert gcs.command(MAV.MAV_CMD_GET_HOME_POSITION).result == MAV.MAV_RESULT_ACCEPTED
+    zs = {round(s.position[2], 4) for s in fake_vehicle.fc.mocap[n:]}
+    assert {-0.001, -0.002, -0.003} <= zs  # alongside the simulated Optitrack's own samples

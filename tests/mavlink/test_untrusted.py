@@ -67,8 +67,9 @@ def test_nan_and_out_of_range_values_are_refused(fake_vehicle, gcs):
                    ([1, 0, 0, 0], (1e9, 0, -1))):
         gcs.mav.att_pos_mocap_send(0, q, *pos)
     gcs.mav.vision_position_estimate_send(0, 0, 0, -1, nan, 0, 0)
+    gcs.mav.odometry_send(0, MAV.MAV_FRAME_BODY_FRD, 0, 0, 0, -1, [1, 0, 0, 0], 0, 0, 0, 0, 0, 0, [nan] * 21, [nan] * 21)
     assert gcs.command(MAV.MAV_CMD_GET_HOME_POSITION).result == MAV.MAV_RESULT_ACCEPTED
-    assert fake_vehicle.sim.endpoint.mocap.rejected == 5
+    assert fake_vehicle.sim.endpoint.mocap.rejected == 6
     assert all(all(map(math.isfinite, s.position)) for s in fake_vehicle.fc.mocap[before:])
     assert fake_vehicle.sim.endpoint.handler_errors == 0
 
