@@ -218,11 +218,11 @@ class Commander:
                 AttitudeSetpoint(t_us, 0.0, 0.0, self._yaw, float(self.params["ATT_THR_DEF"]))
             )
             return
-        self._update_goal(t_us)
-        speed_up = float(self.params["CMD_SPEED_UP"])
-        speed_dn = float(self.params["CMD_LAND_SPEED"] if self._landing_now() else self.params["CMD_SPEED_DN"])
         if self._carrot is None:
             self._carrot = self.fc.state.position
+        self._update_goal(t_us, dt)
+        speed_up = float(self.params["CMD_SPEED_UP"])
+        speed_dn = float(self.params["CMD_LAND_SPEED"] if self._landing_now() else self.params["CMD_SPEED_DN"])
         self._carrot, vel = step_toward(self._carrot, self._goal, dt, self._speed_xy, speed_up, speed_dn)
         self.setpoint = PositionSetpoint(t_us, self._carrot, vel, self._yaw)
         self.fc.set_position_setpoint(self.setpoint)
@@ -261,7 +261,7 @@ class Commander:
         self._next_item = 1
         self._drain_executor()
 
-    def _update_goal(self, t_us: int) -> None:
+    def _update_goal(self, t_us: int, dt: float) -> None:
         pos = self.fc.state.position
         radius = float(self.params["CMD_WP_RADIUS"])
         if self.mode is Mode.GUIDED:
@@ -269,9 +269,9 @@ class Commander:
                 if t_us > self._velocity_until:
                     self._velocity = None
                     self._goal = self._carrot
-                else:
-                    v, dt = self._velocity, 0.1  # aim 0.1 s ahead of the carrot at the commanded velocity
-                    self._goal = (self._carrot[0] + v[0] * dt, self._carrot[1] + v[1] * dt, self._carrot[2] + v[2] * dt)
+                else:  # the carrot advances at the commanded velocity (within the speed limits)
+                    v, c = self._velocity, self._carrot
+                    self._goal = (c[0] + v[0] * dt, c[1] + v[1] * dt, c[2] + v[2] * dt)
             if self.taking_off and abs(pos[2] - self._goal[2]) < radius:
                 self.taking_off = False
         elif self.mode is Mode.AUTO and self.executor is not None:

@@ -155,3 +155,33 @@ def test_rigs_fly_stabilize_only():
     sp = r.fc.attitude_setpoint
     assert (sp.roll, sp.pitch, sp.thrust) == (0.0, 0.0, r.params["ATT_THR_DEF"])
     assert r.fc.position_setpoint is None
+
+
+@pytest.mark.parametrize("mode", [Mode.LOITER, Mode.POSHOLD, Mode.BRAKE, Mode.ALT_HOLD])
+def test_hold_modes_stop_where_they_are_entered(mode):
+    r = Rig()
+    r.airborne()
+    r.cmd.goto((3.0, 0.0, -1.0))
+    r.run(2.0)  # half-way, moving at CMD_SPEED_XY
+    x = r.world.position[0]
+    assert 0.5 < x < 2.5
+    r.cmd.set_mode(mode)
+    r.run(3.0)
+    assert r.world.position[0] == pytest.approx(x, abs=0.15)  # stopped near the entry point, not at 3 m
+    with pytest.raises(CommandRefused, match="GUIDED"):
+        r.cmd.goto((0.0, 0.0, -1.0))
+
+
+def test_guided_velocity_set_point_lapses_after_3_s():
+    r = Rig()
+    r.airborne()
+    r.cmd.fly_velocity((0.4, 0.0, 0.0))
+    r.run(2.0)
+    assert r.cmd.setpoint.velocity[0] == pytest.approx(0.4)
+    r.run(2.0)  # no new set-point: after 3 s the vehicle holds
+    x = r.world.position[0]
+    r.run(2.0)
+    assert r.cmd.setpoint.velocity[0] == 0.0
+    assert r.world.position[0] == pytest.approx(x, abs=0.05)
+    with pytest.raises(CommandRefused):
+        r.cmd.fly_velocity((math.nan, 0.0, 0.0))
