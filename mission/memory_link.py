@@ -18,30 +18,14 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from mission.gcs import GCS_COMPONENT, GCS_SYSTEM
 
 
-def build_sitl(vehicle: str, seed: int):
-    """An in-process `flightstack sitl` with no links and no logs: the composition `sitl.process.build` makes."""
-    from flightstack.commander.geo import GeoOrigin
-    from flightstack.commander.params import COMMANDER_PARAMS
-    from flightstack.controller import FlightController
-    from flightstack.params.defs import make_param_table
-    from sitl.process import DEFAULT_HOME, Sitl, sim_params
-    from sitl.world import World
-
-    params = make_param_table(vehicle)
-    params.add(COMMANDER_PARAMS)
-    params.add(sim_params(vehicle))
-    world = World(vehicle, seed=seed)
-    fc = FlightController(vehicle, params)
-    home = GeoOrigin(*(float(v) for v in DEFAULT_HOME.split(",")))
-    return Sitl(world, fc, params, vehicle, home, urls=[], log_dir=None, speed=float("inf"))
-
-
 class MemoryConnection:
     url = "memory"
     link_id = 0
 
     def __init__(self, vehicle: str, seed: int) -> None:
-        self.sim = build_sitl(vehicle, seed)
+        from sitl.process import build_sim  # the composition `flightstack sitl` runs, with no links or logs
+
+        self.sim = build_sim(vehicle, seed, urls=[], log_dir=None, speed=float("inf"))
         self.mav = mav.MAVLink(self, srcSystem=GCS_SYSTEM, srcComponent=GCS_COMPONENT)  # writes to self.write
         self._vehicle_mav = mav.MAVLink(None, srcSystem=1, srcComponent=1)
         self._to_vehicle = mav.MAVLink(None)  # parsers, one per direction
