@@ -38,6 +38,8 @@ class Gcs:
     def __init__(self, system: int = 255) -> None:
         self.conn = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=system, source_component=190,
                                                dialect="ardupilotmega")
+        # a loaded machine reads late: room for seconds of telemetry, so no reply is dropped by the kernel
+        self.conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         self.port = self.conn.port.getsockname()[1]
         self.url = f"udpout:127.0.0.1:{self.port}"
         self.mav = self.conn.mav
@@ -85,7 +87,7 @@ def fake_params() -> ParamTable:
 class FakeVehicle:
     """The Sitl loop (commander, endpoint, knobs, logs) over the fakes, in a thread."""
 
-    def __init__(self, urls, speed: float = 50.0, **kw) -> None:
+    def __init__(self, urls, speed: float = 20.0, **kw) -> None:
         self.params = fake_params()
         self.world = FakeWorld()
         self.fc = FakeFC(self.params)
