@@ -81,10 +81,9 @@ def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
     vy = bvy + pz * rx - px * rz
     vz = bvz + px * ry - py * rx
     wx, wy, wz = a[i, A_AIRB], a[i, A_AIRB + 1], a[i, A_AIRB + 2]
-    dv = -vz - wz  # paper's inflow change: hub climb rate + air moving up through the disc
-    climb = wz - vz  # hub climb speed relative to the air (along the rotor axis, up)
+    climb = wz - vz  # hub climb speed relative to the air along the rotor axis: the inflow change dv
     shape = vrs_shape(p, omega, climb)
-    t = thrust(p, omega, dv, shape, a[i, A_FLUCT], a[i, A_GE])
+    t = thrust(p, omega, climb, shape, a[i, A_FLUCT], a[i, A_GE])
     ux, uy = vx - wx, vy - wy  # in-plane hub velocity through the air
     speed = math.sqrt(ux * ux + uy * uy)
     if speed > 1e-9:

@@ -1,11 +1,12 @@
 """Rotor aerodynamics: thrust with inflow damping, vortex ring state, ground effect, blade flapping.
 
-Thrust (paper, eq. 4-6, after Pounds et al. 2010):  T = kT w^2 - kc w dv, with dv the inflow change
-in the paper's sign: the hub's climb rate along the rotor axis plus the axial component of the air
-moving up through the disc (both reduce thrust: climb damping, and the paper's observed loss in
-upward flow). Caveat: for the wind term this is the paper's sign, not blade-element theory's (air
-rising through a fixed-speed rotor raises the blades' angle of attack); it is kept because the
-paper's measurements (thrust dropping in the fan's upward flow) are what the experiments rest on.
+Thrust (paper, eq. 4-6, after Pounds et al. 2010):  T = kT w^2 - kc w dv, with dv the hub's axial
+climb speed relative to the local air (its own climb, the lever arm of the body rates, minus the
+air's upward speed). Climbing through the air takes thrust away (inflow damping); air rising
+through the disc is a descent relative to the air and adds thrust, as blade-element theory has it
+(the blades' angle of attack rises). The paper's eq. 6 writes the gust as "+ v_w" without its sign
+convention; reading v_w as the air's downward speed makes the two agree. The thrust the paper
+loses in the fan's strongest flow is the vortex ring state's, below.
 
 Vortex ring state: the climb ratio x = V_c / v_h, with V_c the hub's axial climb speed relative to the
 air and v_h = sqrt(kT w^2 / (2 rho A)) the momentum-theory hover induced velocity. In the turbulent /

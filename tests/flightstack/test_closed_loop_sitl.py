@@ -75,7 +75,7 @@ def test_seesaw_fan_full_throttle_under_one_rotor():
 
 
 def test_tfb_toggles_in_flight_without_a_bump():
-    """See-saw in the full fan, thrust feedback holding rotor 0 ~50 % above its calm-air throttle:
+    """See-saw in the full fan, thrust feedback holding rotor 0 well away from its feed-forward throttle:
     switching TFB_ENABLE off and on again, and failing rotor 0's load cell alone, moves no throttle
     by more than a small fraction of that correction from one frame to the next."""
     r, fc = seesaw(7, 1)
@@ -83,7 +83,7 @@ def test_tfb_toggles_in_flight_without_a_bump():
     r.world.set_fan_throttle(100.0)
     run(r, 4.0, lambda s: s.pitch)
     correction = fc.signals.throttle[0] - feed_forward(fc.signals.thrust_target[0], fc.fast.params)
-    assert correction > 0.1
+    assert abs(correction) > 0.05
     for switch in (
         lambda: fc.params.set("TFB_ENABLE", 0),
         lambda: fc.params.set("TFB_ENABLE", 1),
@@ -95,6 +95,6 @@ def test_tfb_toggles_in_flight_without_a_bump():
         after = fc.signals.throttle
         jump = max(abs(a - b) for a, b in zip(after, before))
         print(f"switch: correction {correction:.3f}, largest throttle step {jump:.4f}")
-        assert jump < 0.25 * correction
+        assert jump < 0.25 * abs(correction)
         run(r, 1.0, lambda s: s.pitch)
     assert fc.signals.tfb_on == (False, True)

@@ -48,13 +48,14 @@ def test_ground_effect_ratio_at_one_diameter_and_clamp():
     assert thrust(plant) / free == pytest.approx(4 / 3, rel=1e-9)
 
 
-def test_upward_air_outside_vrs_reduces_thrust_linearly():
+def test_upward_air_outside_vrs_raises_thrust_linearly():
     plant = rotor_at(W, NO_FLUCT)
     free = thrust(plant)
     vh = hover_induced(plant.p, W)
     up = 2.2 * vh  # windmill brake state, far outside the VRS region: no VRS loss
     plant.a[0, L.A_AIR + 2] = -up
-    assert thrust(plant) == pytest.approx(free - plant.p[L.P_KC] * W * up, rel=1e-9)
+    # air rising through the disc is a descent relative to the air: dv = -up, more thrust
+    assert thrust(plant) == pytest.approx(free + plant.p[L.P_KC] * W * up, rel=1e-9)
     assert plant.a[0, L.A_VRS] == 0.0
 
 
@@ -64,7 +65,7 @@ def test_vrs_region_loses_thrust_beyond_the_linear_term(ratio):
     free = thrust(plant)
     vh = hover_induced(plant.p, W)
     plant.a[0, L.A_AIR + 2] = ratio * vh  # NED: negative z = air moving up through the disc
-    linear = free - plant.p[L.P_KC] * W * (-ratio * vh)
+    linear = free + plant.p[L.P_KC] * W * (-ratio * vh)
     shape = plant.a[0, L.A_VRS] if thrust(plant) else 0.0
     assert 0.0 < shape <= 1.0
     assert thrust(plant) == pytest.approx(linear * (1 - plant.p[L.P_VRS_LOSS] * shape), rel=1e-9)
@@ -77,8 +78,8 @@ def test_climb_far_outside_vrs_has_no_loss_or_fluctuation():
     plant.a[0, L.A_FLUCT] = 2.0  # a large fluctuation sample must have no effect outside VRS
     vh = hover_induced(plant.p, W)
     plant.a[0, L.A_AIR + 2] = 2.0 * vh  # air moving down: the rotor climbs through it
-    # the paper's sign: air moving down through the disc is a negative inflow change
-    assert thrust(plant) == pytest.approx(plant.p[L.P_KT] * W * W + plant.p[L.P_KC] * W * 2.0 * vh, rel=1e-9)
+    # climbing relative to the air: inflow damping takes thrust away
+    assert thrust(plant) == pytest.approx(plant.p[L.P_KT] * W * W - plant.p[L.P_KC] * W * 2.0 * vh, rel=1e-9)
     assert plant.a[0, L.A_VRS] == 0.0
 
 
