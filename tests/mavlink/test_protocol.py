@@ -219,3 +219,30 @@ def test_mocap_from_another_component_reaches_the_controller(fake_vehicle, gcs):
         assert gcs.command(MAV.MAV_CMD_GET_HOME_POSITION).result == MAV.MAV_RESULT_ACCEPTED
     zs = {round(s.position[2], 4) for s in fake_vehicle.fc.mocap[n:]}
     assert {-0.001, -0.002, -0.003} <= zs  # alongside the simulated Optitrack's own samples
+
+
+def test_several_ground_stations_on_udpin_and_tcpin(tmp_path):
+    from mavlink_harness import FakeVehicle, free_port
+
+    udp, tcp = free_port(), free_port()
+    vehicle = FakeVehicle([f"udpin:127.0.0.1:{udp}", f"tcpin:127.0.0.1:{tcp}"], log_dir=str(tmp_path))
+    clients = []
+    try:
+        for url in (f"udpout:127.0.0.1:{udp}", f"tcp:127.0.0.1:{tcp}"):
+            c = mavutil.mavlink_connection(url, source_system=250 + len(clients), source_component=190,
+                                           dialect="ardupilotmega", autoreconnect=True)
+            clients.append(c)
+            c.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)  # udpin learns its peer
+            assert c.recv_match(type="HEARTBEAT", blocking=True, timeout=10) is not None
+        for i, c in enumerate(clients):
+            c.mav.param_set_send(1, 1, b"SIM_WIND_SPD", float(i + 1), MAV.MAV_PARAM_TYPE_REAL32)
+            m = c.recv_match(type="PARAM_VALUE", blocking=True, timeout=10,
+                             condition=f"PARAM_VALUE.param_value == {i + 1}")
+            assert m is not None
+        # a set from one ground station is announced to the other
+        assert clients[0].recv_match(type="PARAM_VALUE", blocking=True, timeout=10,
+                                     condition="PARAM_VALUE.param_value == 2") is not None
+    finally:
+        for c in clients:
+            c.close()
+        vehicle.stop()
