@@ -28,10 +28,9 @@ def _settles(gcs, vehicle) -> None:
     gcs.wait("ATTITUDE")
 
 
-def test_key_is_sha256_of_the_passphrase_as_mavproxy_makes_it():
-    import hashlib
-
-    assert KEY == hashlib.sha256(b"correct horse").digest() and len(KEY) == 32
+def test_key_is_the_one_mavproxy_makes_from_the_passphrase():
+    signing = pytest.importorskip("MAVProxy.modules.mavproxy_signing")
+    assert KEY == signing.SigningModule.passphrase_to_key(None, "correct horse") and len(KEY) == 32
     with pytest.raises(ValueError):
         key_from_passphrase("")
 
