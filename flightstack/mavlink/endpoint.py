@@ -155,6 +155,8 @@ class Endpoint:
         last = self._last_text.get(text)
         if last is not None and self.t_us - last < TEXT_REPEAT_US:
             return
+        if len(self._last_text) > 256:  # forget texts not repeated lately (bounded memory)
+            self._last_text = {k: t for k, t in self._last_text.items() if self.t_us - t < TEXT_REPEAT_US}
         self._last_text[text] = self.t_us
         self._texts.append((severity, text))
 
