@@ -62,7 +62,7 @@ from sitl.physics.layout import (
 )
 from sitl.physics.motor import bus_voltage, motor_current, rotor_accel
 from sitl.physics.quaternion import normalise, rotate, rotate_inverse
-from sitl.physics.rotor import flapping_angle, ground_effect, thrust, vrs_shape
+from sitl.physics.rotor import flapping_angle, ground_effect, thrust, translational_inflow_drop, vrs_shape
 
 
 @njit(cache=True)
@@ -81,11 +81,12 @@ def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
     vy = bvy + pz * rx - px * rz
     vz = bvz + px * ry - py * rx
     wx, wy, wz = a[i, A_AIRB], a[i, A_AIRB + 1], a[i, A_AIRB + 2]
-    climb = wz - vz  # hub climb speed relative to the air along the rotor axis: the inflow change dv
-    shape = vrs_shape(p, omega, climb)
-    t = thrust(p, omega, climb, shape, a[i, A_FLUCT], a[i, A_GE])
+    climb = wz - vz  # hub climb speed relative to the air along the rotor axis
     ux, uy = vx - wx, vy - wy  # in-plane hub velocity through the air
     speed = math.sqrt(ux * ux + uy * uy)
+    shape = vrs_shape(p, omega, climb)
+    dv = climb - 2.0 * translational_inflow_drop(p, omega, speed)  # inflow change (rotor.py)
+    t = thrust(p, omega, dv, shape, a[i, A_FLUCT], a[i, A_GE])
     if speed > 1e-9:
         ux /= speed
         uy /= speed

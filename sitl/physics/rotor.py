@@ -8,6 +8,12 @@ through the disc is a descent relative to the air and adds thrust, as blade-elem
 convention; reading v_w as the air's downward speed makes the two agree. The thrust the paper
 loses in the fan's strongest flow is the vortex ring state's, below.
 
+Translational lift: edgewise airspeed V lowers the induced velocity to Glauert's momentum-theory
+v_i = v_h^2 / sqrt(V^2 + v_i^2) (Leishman 2006, sec. 2.14), so less air is drawn through the disc.
+kc is the slope against free-stream axial speed, which momentum theory halves at the disc
+(u = v_h + V_c / 2 for small climb V_c), so a change du of the disc's inflow is worth 2 kc w du:
+dv = V_c - 2 (v_h - v_i).
+
 Vortex ring state: the climb ratio x = V_c / v_h, with V_c the hub's axial climb speed relative to the
 air and v_h = sqrt(kT w^2 / (2 rho A)) the momentum-theory hover induced velocity. In the turbulent /
 VRS region -2 < x < 0 momentum theory has no solution; Leishman's empirical fit (Principles of
@@ -27,6 +33,8 @@ the moment T e a1s (equivalent hinge offset e), nose-up into a headwind.
 """
 
 from __future__ import annotations
+
+import math
 
 from numba import njit
 
@@ -67,6 +75,16 @@ def vrs_excess(x):
 def hover_induced(p, omega):
     """Momentum-theory hover induced velocity v_h = w sqrt(kT / (2 rho A)) (m/s) at speed omega."""
     return omega * p[P_VH_GAIN]
+
+
+@njit(cache=True)
+def translational_inflow_drop(p, omega, v_inplane):
+    """v_h - v_i (m/s): how far edgewise airspeed `v_inplane` lowers the induced velocity (Glauert)."""
+    vh = hover_induced(p, omega)
+    v2 = v_inplane * v_inplane
+    vh4 = vh * vh * vh * vh
+    vi2 = 2.0 * vh4 / (v2 + math.sqrt(v2 * v2 + 4.0 * vh4)) if vh4 > 0.0 else 0.0  # stable root of v_i^4 + V^2 v_i^2 = v_h^4
+    return vh - math.sqrt(vi2)
 
 
 @njit(cache=True)

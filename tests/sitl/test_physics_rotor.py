@@ -6,7 +6,7 @@ import pytest
 from sitl.physics import layout as L
 from sitl.physics.dynamics import derivative, hold_inputs
 from sitl.physics.plant import Plant, plant_outputs
-from sitl.physics.rotor import hover_induced
+from sitl.physics.rotor import hover_induced, translational_inflow_drop
 from sitl.physics.vehicle import load_vehicle
 
 NO_FLUCT = {"rotor.vrs.fluctuation": 0.0}
@@ -73,6 +73,18 @@ def test_vrs_region_loses_thrust_beyond_the_linear_term(ratio):
         assert shape > 0.9  # near the peak of Leishman's curve
 
 
+@pytest.mark.parametrize("edgewise", [3.0, 9.0])
+def test_edgewise_air_gives_glauert_translational_lift(edgewise):
+    plant = rotor_at(W, NO_FLUCT)
+    free = thrust(plant)
+    vh = hover_induced(plant.p, W)
+    vi = np.roots([1.0, 0.0, edgewise**2, 0.0, -(vh**4)])  # v_i^4 + V^2 v_i^2 - v_h^4 = 0
+    vi = max(r.real for r in vi if abs(r.imag) < 1e-9)
+    plant.a[0, L.A_AIR] = edgewise  # air along body x, in the disc plane
+    assert thrust(plant) == pytest.approx(free + 2 * plant.p[L.P_KC] * W * (vh - vi), rel=1e-6)
+    assert plant.a[0, L.A_VRS] == 0.0
+
+
 def test_climb_far_outside_vrs_has_no_loss_or_fluctuation():
     plant = rotor_at(W)
     plant.a[0, L.A_FLUCT] = 2.0  # a large fluctuation sample must have no effect outside VRS
@@ -117,7 +129,7 @@ def test_headwind_flapping_gives_backward_force_and_nose_up_moment():
     derivative(plant.x, np.zeros(4), plant.p, plant.g, plant.a, dx)
     assert dx[L.X_RATE + 1] - still[L.X_RATE + 1] > 0.0  # nose-up
     assert dx[L.X_VEL] - still[L.X_VEL] < 0.0  # pushed downwind
-    t = plant.p[L.P_KT] * W * W
+    t = plant.p[L.P_KT] * W * W + 2 * plant.p[L.P_KC] * W * translational_inflow_drop(plant.p, W, 6.0)
     tilt = plant.p[L.P_FLAP_A] * 6.0 / (W * plant.p[L.P_RADIUS])
     drag = plant.p[L.P_DRAG] * 6.0
     assert (dx[L.X_VEL] - still[L.X_VEL]) * plant.p[L.P_MASS] == pytest.approx(-4 * t * tilt - drag, rel=1e-6)  # small angle
