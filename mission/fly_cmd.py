@@ -22,9 +22,11 @@ from mission.wpl import WplError
 def _param(text: str) -> tuple[str, float]:
     name, sep, value = text.partition("=")
     try:
-        return name.strip(), float(value)
+        if sep and name.strip():
+            return name.strip(), float(value)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=VALUE") from None
+        pass
+    raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=VALUE with a number")
 
 
 def add_parser(sub) -> None:
@@ -71,14 +73,14 @@ def fly(gs: GroundStation, items: list[wpl.MissionItem], params: list[tuple[str,
     if first is not None and first.command == MAV.MAV_CMD_NAV_TAKEOFF:
         gs.set_mode("GUIDED")
         gs.arm()
-        t_arm = gs.collector.last_t_us
+        t_arm, ground = gs.collector.last_t_us, _altitude(gs)
         gs.command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, float("nan"), 0, 0, first.z)
-        gs.pump(lambda: _altitude(gs) >= 0.9 * first.z, left(), f"take-off to {first.z:g} m")
+        gs.pump(lambda: _altitude(gs) - ground >= 0.9 * first.z, left(), f"take-off to {first.z:g} m")
         gs.set_mode("AUTO")
     else:
         gs.set_mode("AUTO")
         gs.arm()
-        t_arm = gs.collector.last_t_us
+        t_arm, ground = gs.collector.last_t_us, _altitude(gs)
     gs.command(MAV.MAV_CMD_MISSION_START, 0, 0)
     gs.pump(lambda: not gs.armed, left(), "the landing disarm")
     t = gs.collector.telemetry()
@@ -87,7 +89,7 @@ def fly(gs: GroundStation, items: list[wpl.MissionItem], params: list[tuple[str,
     return {
         "items_reached": sorted(progress.reached),
         "flight_time_s": (gs.collector.last_t_us - t_arm) * 1e-6,
-        "max_altitude_m": float(-pos.values[flown, 2].min()) if flown.any() else 0.0,
+        "max_altitude_m": float(-pos.values[flown, 2].min() - ground) if flown.any() else 0.0,
         "final_position_ned_m": [round(float(v), 3) for v in pos.values[-1]],
     }
 
@@ -116,7 +118,7 @@ def run(args) -> int:
         return 1
     print(
         f"landed and disarmed: reached items {summary['items_reached']}, flight {summary['flight_time_s']:.1f} s "
-        f"(vehicle time), max altitude {summary['max_altitude_m']:.2f} m, final position {summary['final_position_ned_m']} m NED"
+        f"(vehicle time), max altitude {summary['max_altitude_m']:.2f} m above the start, final position {summary['final_position_ned_m']} m NED"
     )
     print(f"tlog: {tlog_path}")
     return 0
