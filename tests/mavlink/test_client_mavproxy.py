@@ -60,9 +60,13 @@ class MavProxy:
 
 
 @pytest.fixture
-def mavproxy(sitl, tmp_path):
+def mavproxy(sitl, gcs, tmp_path):
     port = free_port()
-    proc = sitl("--mavlink", f"udpout:127.0.0.1:{port}", "--speed", "10")
+    proc = sitl("--mavlink", f"udpout:127.0.0.1:{port}", "--mavlink", gcs.url, "--speed", "10")
+    # MAVProxy starts once the vehicle has run a few simulated seconds (numba caches loaded or
+    # compiled), so its 5 s guard times the parameter protocol, not a cold start
+    gcs.wait_vehicle(STARTUP_S)
+    gcs.wait("ATTITUDE", lambda m: m.time_boot_ms > 3000, timeout=STARTUP_S)
     (tmp_path / "mission.waypoints").write_text(WPL)
     mp = MavProxy(port, tmp_path)
     try:
