@@ -53,10 +53,6 @@ def align_record(rec: Record, tau: np.ndarray) -> Aligned:
     return Aligned(np.degrees(pitch), thrust, error)
 
 
-def _finite(x: float | None) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
-
-
 def analyse(protocol: Protocol, records: dict[str, Record], seed: int) -> Analysis:
     """Align every run and compute the summary."""
     limit_deg = protocol.limit_deg
@@ -79,7 +75,7 @@ def analyse(protocol: Protocol, records: dict[str, Record], seed: int) -> Analys
     for mode in modes:
         f = figures.get(mode)
         for key in ("mean_norm_error", "peak_norm_error", "mean_error_m", "rms_error_m", "max_error_m"):
-            modes[mode][key] = None if f is None else _finite(getattr(f, key))
+            modes[mode][key] = None if f is None else getattr(f, key)
     fraction = None
     if {"thrust", "classic"} <= errors.keys():
         fraction = metrics.fraction_below(errors["thrust"].mean(axis=0), errors["classic"].mean(axis=0), tau, protocol.window)

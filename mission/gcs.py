@@ -14,16 +14,14 @@ import time
 from typing import Callable
 
 from mission.mavlink2 import mavutil
-
 from mission.tlog import Collector
 from mission.wpl import MissionItem
 
 MAV = mavutil.mavlink
 MODES = {name: number for number, name in mavutil.mode_mapping_acm.items()}  # ArduCopter custom modes
 _LOCAL_FRAMES = {MAV.MAV_FRAME_LOCAL_NED, MAV.MAV_FRAME_LOCAL_ENU, MAV.MAV_FRAME_LOCAL_OFFSET_NED, MAV.MAV_FRAME_BODY_OFFSET_NED}
-
-
-RESEND_S = 1.0  # a request unanswered this long (wall clock) is sent again: UDP may drop it
+GCS_SYSTEM, GCS_COMPONENT = 255, MAV.MAV_COMP_ID_MISSIONPLANNER
+RESEND_S = 1.0  # wall-clock silence on the link after which an unanswered request is sent again
 
 
 class GcsError(RuntimeError):
@@ -38,9 +36,6 @@ def mission_item_int(item: MissionItem, target_system: int, target_component: in
         int(item.autocontinue), *item.params, int(round(item.x * scale)), int(round(item.y * scale)),
         float(item.z), MAV.MAV_MISSION_TYPE_MISSION,
     )
-
-
-GCS_SYSTEM, GCS_COMPONENT = 255, MAV.MAV_COMP_ID_MISSIONPLANNER
 
 
 class GroundStation:

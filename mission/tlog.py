@@ -64,7 +64,7 @@ class _Stream:
         return Series(np.asarray(self.t, dtype=np.int64), v[:, 0] if v.shape[1] == 1 else v)
 
 
-TYPES = ["LOCAL_POSITION_NED", "ATT_POS_MOCAP", "ATTITUDE", "POSITION_TARGET_LOCAL_NED", "NAMED_VALUE_FLOAT", "STATUSTEXT"]
+TYPES = frozenset({"LOCAL_POSITION_NED", "ATT_POS_MOCAP", "ATTITUDE", "POSITION_TARGET_LOCAL_NED", "NAMED_VALUE_FLOAT", "STATUSTEXT"})
 
 
 class Collector:

@@ -29,7 +29,6 @@ from mission.record import Record, Series
 INTERVALS_US = {"ATTITUDE": 10_000, "NAMED_VALUE_FLOAT": 40_000}
 FLIGHT_INTERVALS_US = {"LOCAL_POSITION_NED": 10_000}
 UNUSED = ("ATTITUDE_QUATERNION", "GLOBAL_POSITION_INT", "VFR_HUD")  # off: less for both ends to pack and parse
-N_ROTORS = {"quad": 4, "seesaw": 2, "single-rotor": 1}
 RECV_BUFFER_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 STARTUP_TIMEOUT_S = 120.0  # guard: the first start compiles (or loads) the numba cache
 STEP_TIMEOUT_S = 300.0  # guard for any one wait on simulated time
@@ -40,7 +39,6 @@ class TrialVehicle:
                  release: Callable[[], None] = lambda: None) -> None:
         self.gs = gs
         self.flight = protocol.flight
-        self.n_rotors = N_ROTORS[protocol.vehicle]
         self._diagnose = diagnose  # why the vehicle went away, for error messages
         self._release = release
         try:
@@ -72,9 +70,6 @@ class TrialVehicle:
             return action(*args)
         except GcsError as e:
             raise GcsError(f"{e}{self._diagnose()}") from None
-
-    def now_us(self) -> int:
-        return self.gs.collector.last_t_us
 
     def set_param(self, name: str, value: float) -> None:
         self._guard(self.gs.set_param, name, value)
@@ -109,10 +104,9 @@ class TrialVehicle:
 
     def record(self, mode: str, starts_us: tuple[int, ...]) -> Record:
         t = self.gs.collector.telemetry()
-        names = [f"THR{i}" for i in range(self.n_rotors)]
-        missing = [n for n in names if n not in t.named] + ([] if t.attitude is not None else ["ATTITUDE"])
-        if missing:
-            raise GcsError(f"no telemetry for {', '.join(missing)} from the vehicle")
+        names = sorted((n for n in t.named if n[:3] == "THR" and n[3:].isdigit()), key=lambda n: int(n[3:]))
+        if not names or t.attitude is None:
+            raise GcsError("no ATTITUDE or per-rotor THR<i> telemetry from the vehicle")
         thr = [t.named[n] for n in names]
         stamps = thr[0].t_us
         for s in thr[1:]:  # every rotor's value goes out in the same frame; keep the common stamps
