@@ -110,7 +110,7 @@ def run(args) -> int:
     Path(tlog_path).parent.mkdir(parents=True, exist_ok=True)
     try:
         with GroundStation.open(args.connect, tlog_path) as gs:
-            gs.connect()
+            gs.connect(timeout=args.timeout)  # a vehicle may still be booting (a SITL compiling its first run)
             print(f"connected to system {gs.system}", file=sys.stdout)
             summary = fly(gs, items, args.param, args.timeout, sys.stdout)
     except GcsError as e:
