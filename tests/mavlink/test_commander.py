@@ -185,3 +185,16 @@ def test_guided_velocity_set_point_lapses_after_3_s():
     assert r.world.position[0] == pytest.approx(x, abs=0.05)
     with pytest.raises(CommandRefused):
         r.cmd.fly_velocity((math.nan, 0.0, 0.0))
+
+
+def test_euler_to_quaternion_matches_the_zyx_convention():
+    from flightstack.mavlink.telemetry import euler_to_quat
+
+    h = math.sqrt(0.5)
+    assert euler_to_quat(0.0, 0.0, math.pi / 2) == pytest.approx((h, 0.0, 0.0, h))
+    assert euler_to_quat(math.pi / 2, 0.0, 0.0) == pytest.approx((h, h, 0.0, 0.0))
+    assert euler_to_quat(0.0, math.pi / 2, 0.0) == pytest.approx((h, 0.0, h, 0.0))
+    # yaw 90 deg, then pitch 30 deg nose-up: the body x axis points east and up (NED z < 0)
+    w, x, y, z = euler_to_quat(0.0, math.radians(30), math.pi / 2)
+    nose = (1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y))
+    assert nose == pytest.approx((0.0, math.cos(math.radians(30)), -0.5), abs=1e-12)
