@@ -27,7 +27,8 @@ WPL = f"""QGC WPL 110
 class MavProxy:
     def __init__(self, port: int, cwd) -> None:
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "MAVProxy.mavproxy", f"--master=udpin:127.0.0.1:{port}", "--no-state", f"--default-modules={MODULES}"],
+            [sys.executable, "-m", "MAVProxy.mavproxy", f"--master=udpin:127.0.0.1:{port}", "--mav20", "--no-state",
+             f"--default-modules={MODULES}"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=cwd, text=True, bufsize=1,
         )
         self.lines: queue.Queue[str] = queue.Queue()
@@ -110,3 +111,35 @@ def test_mavproxy_params_guided_takeoff_and_auto_mission(mavproxy):
     assert [m.param_value for m in read_tlog(proc.log_dir, "PARAM_VALUE") if m.param_id == "TFB_ENABLE"][-1] == 0.0
     reached = [m.seq for m in read_tlog(proc.log_dir, "MISSION_ITEM_REACHED")]
     assert reached == [1, 2, 3]
+
+
+def show_param(mp: MavProxy, name: str) -> float:
+    mp.send(f"param show {name}")
+    return float(mp.expect(f"{name} ").split()[-1])
+
+
+def test_mavproxy_needs_the_signing_key(sitl, tmp_path):
+    port = free_port()
+    proc = sitl("--mavlink", f"udpout:127.0.0.1:{port}", "--speed", "10", "--signing-key", "correct-horse")
+    mp = MavProxy(port, tmp_path)
+    try:
+        mp.expect("online system 1", STARTUP_S)
+        mp.send("param set TFB_ENABLE 0")  # unsigned: ignored, as are MAVProxy's parameter requests
+        time.sleep(1.0)
+        assert not any("Received" in line for line in mp.seen)
+        mp.send("signing key correct-horse")  # MAVProxy splits its arguments at spaces
+        mp.send("param fetch")
+        mp.expect("Received", 20)
+        assert show_param(mp, "TFB_ENABLE") == 1.0
+        mp.send("param set TFB_ENABLE 0")  # signed now: accepted
+        for _ in range(50):
+            if show_param(mp, "TFB_ENABLE") == 0.0:
+                break
+            time.sleep(0.1)
+        else:
+            raise AssertionError("the signed set never took effect")
+    finally:
+        mp.close()
+    assert proc.close() == 0
+    sets = [m for m in read_tlog(proc.log_dir, "PARAM_SET") if m.param_id == "TFB_ENABLE"]
+    assert len(sets) == 1 and sets[0].get_msgbuf()[2] & 1  # only the signed set was taken (and logged)
