@@ -171,7 +171,10 @@ class Sitl:
         if log_dir is None:
             return None
         d = Path(log_dir)
-        d.mkdir(parents=True, exist_ok=True)
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise OSError(f"--log-dir {log_dir}: cannot create it ({e.strerror})") from None
         return d / f"flightstack-{vehicle}-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
 
     def _open_ulog(self, stem: Path, t_us: int) -> ULogWriter:
@@ -329,7 +332,7 @@ def build(args) -> Sitl:
 def main(args) -> int:
     try:
         sim = build(args)
-    except (ParamError, ValueError) as e:
+    except (ParamError, ValueError, OSError) as e:  # bad parameters, home, URL; unwritable --log-dir
         print(f"flightstack sitl: {e}", file=sys.stderr)
         return 2
 

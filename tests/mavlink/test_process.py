@@ -58,10 +58,12 @@ def test_sigterm_stops_cleanly_and_kill_leaves_readable_logs(sitl, gcs, tmp_path
     (["--home", "95,8,400"], "home"),
     (["--speed", "0"], "--speed"),
     (["--mavlink", "udpout:nohost"], "nohost"),
+    (["--log-dir", "/proc/no/such/dir"], "/proc/no/such/dir"),
 ])
 def test_bad_arguments_fail_with_a_clear_message(tmp_path, args, message):
     out = subprocess.run([sys.executable, "-m", "flightstack", "sitl", "--duration", "0.1", "--log-dir",
-                          str(tmp_path), *args], capture_output=True, text=True, timeout=120)
+                          str(tmp_path), "--mavlink", "udpout:127.0.0.1:9", *args],
+                         capture_output=True, text=True, timeout=120)
     assert out.returncode == 2
     assert message in out.stderr
 
