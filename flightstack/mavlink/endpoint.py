@@ -38,6 +38,19 @@ _VEL_IGNORE = 0b111000
 _YAW_IGNORE = 1 << 10
 
 
+def statustext_chunks(severity: int, text: str, text_id: int) -> list:
+    """STATUSTEXT for any length: one message if it fits 50 bytes, else MAVLink 2 chunks (same id,
+    chunk_seq 0, 1, ...; the last one shorter than 50 bytes, empty if need be), which QGroundControl
+    and MAVSDK reassemble."""
+    data = text.encode("utf-8")
+    if len(data) <= 50:
+        return [mav.MAVLink_statustext_message(severity, data)]
+    parts = [data[i:i + 50] for i in range(0, len(data), 50)]
+    if len(parts[-1]) == 50:
+        parts.append(b"")
+    return [mav.MAVLink_statustext_message(severity, p, text_id, k) for k, p in enumerate(parts)]
+
+
 class Endpoint:
     def __init__(self, urls: Iterable[str], commander: Commander, fc, params: ParamTable,
                  rotors: Callable[[], RotorTelemetry], signing_key: bytes | None = None,
@@ -66,6 +79,7 @@ class Endpoint:
         self._last_home = None
         self._last_item = None
         self._last_landed = None
+        self._text_id = 0
         self._handlers: dict[str, Callable] = {
             "HEARTBEAT": self._heartbeat,
             "PARAM_REQUEST_LIST": lambda m, r: self.params.request_list(r),
@@ -160,6 +174,10 @@ class Endpoint:
         self._last_text[text] = self.t_us
         self._texts.append((severity, text))
 
+    def _next_text_id(self) -> int:
+        self._text_id = self._text_id % 65535 + 1  # 1..65535: 0 means "not chunked"
+        return self._text_id
+
     def send_telemetry(self, t_us: int) -> None:
         """Events first (texts, mission progress, parameter changes), then the streams that are due."""
         self.t_us = t_us
@@ -167,7 +185,8 @@ class Endpoint:
             self.say(severity, text)
         self.cmd.texts.clear()
         for severity, text in self._texts:
-            self.broadcast(mav.MAVLink_statustext_message(severity, text.encode("utf-8")[:50]))
+            for m in statustext_chunks(severity, text, self._next_text_id()):
+                self.broadcast(m)
         self._texts.clear()
         for seq in self.cmd.reached:
             self.broadcast(mav.MAVLink_mission_item_reached_message(seq))

@@ -246,3 +246,14 @@ def test_several_ground_stations_on_udpin_and_tcpin(tmp_path):
         for c in clients:
             c.close()
         vehicle.stop()
+
+
+def test_long_refusals_arrive_whole_in_statustext_chunks(fake_vehicle, gcs):
+    gcs.set_param("CMD_MAX_DIST", 1e9)  # refused: the reason is longer than one STATUSTEXT
+    first = gcs.wait("STATUSTEXT", lambda m: m.text.startswith("Param refused"))
+    chunks = [first]
+    while len(chunks[-1].text) == 50:
+        chunks.append(gcs.wait("STATUSTEXT", lambda m: m.id == first.id))
+    assert first.id != 0 and [c.chunk_seq for c in chunks] == list(range(len(chunks)))
+    text = "".join(c.text for c in chunks)
+    assert text.startswith("Param refused: CMD_MAX_DIST") and text.endswith("m")
