@@ -1,8 +1,8 @@
 """Mission execution: walks the stored items and says which leg to fly; the commander flies it.
 
-Events it emits (drained by the commander): ("reached", seq) when a navigation item is done
-(after its hold time, as ArduCopter reports it),
-("speed", m/s) and ("param", index, value) for DO items, ("complete", last_seq) at the end.
+Events it emits (drained by the commander): ("reached", seq) when a navigation item is done (after
+its hold time, as ArduCopter reports it), ("speed", m/s) and ("param", index, value) for DO items,
+("complete", last_seq) at the end.
 """
 
 from __future__ import annotations
@@ -62,9 +62,6 @@ class MissionExecutor:
 
     def _reach_and_advance(self, item: MissionItem, position: Vec3) -> None:
         self.events.append(("reached", item.seq))
-        self._advance(position)
-
-    def _advance(self, position: Vec3) -> None:
         self._begin(self.current + 1, position)
 
     def _begin(self, index: int, position: Vec3) -> None:
