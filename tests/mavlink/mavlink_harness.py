@@ -23,7 +23,7 @@ from sitl.process import DEFAULT_HOME, Sitl, sim_params  # noqa: E402
 from mavlink_fakes import FakeFC, FakeLockstep, FakeWorld  # noqa: E402
 
 HOME = GeoOrigin(*(float(v) for v in DEFAULT_HOME.split(",")))
-STARTUP_S = 120.0  # guard: the first start of the real world may compile numba code
+STARTUP_S = 300.0  # guard: the first start of the real world may compile numba code
 
 
 def free_port() -> int:

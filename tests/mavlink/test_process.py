@@ -24,7 +24,7 @@ def test_duration_as_fast_as_possible_writes_both_logs(tmp_path, gcs):
     out = subprocess.run(
         [sys.executable, "-m", "flightstack", "sitl", "--duration", "3", "--speed", "1e9", "--mavlink", gcs.url,
          "--log-dir", str(tmp_path), "--param", "SIM_WIND_SPD=2", "--home=-33.9,151.2,10"],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=300,  # guard: a cold start compiles numba code
     )
     assert out.returncode == 0, out.stderr
     log = _ulog(tmp_path)
@@ -63,7 +63,7 @@ def test_sigterm_stops_cleanly_and_kill_leaves_readable_logs(sitl, gcs, tmp_path
 def test_bad_arguments_fail_with_a_clear_message(tmp_path, args, message):
     out = subprocess.run([sys.executable, "-m", "flightstack", "sitl", "--duration", "0.1", "--log-dir",
                           str(tmp_path), "--mavlink", "udpout:127.0.0.1:9", *args],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=300)
     assert out.returncode == 2
     assert message in out.stderr
 
