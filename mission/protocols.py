@@ -2,8 +2,9 @@
 
 One row per trial: the vehicle flown, where the disturbance sits, what drives it, how the runs are
 sequenced and what is measured. Durations are not restated here: they come from the world's own
-fan and plate parameter files (sitl/config/fan.toml, plate.toml), so the metric windows always
-match the disturbance the world actually runs.
+fan and plate parameter files (sitl/config/fan.toml, plate.toml: the paper's 3 s of settled air,
+the plate's 1.6 s moves and 3 s waits), so the metric windows always match the disturbance the
+world actually runs.
 """
 
 from __future__ import annotations
@@ -14,8 +15,6 @@ from functools import cached_property
 
 import numpy as np
 
-SETTLE_S = 3.0  # paper: 3 s of settled air between the end of one disturbance and the next
-LEAD_IN_S = 8.0  # chosen: time to level the rig / take off and settle before run 1 (> SETTLE_S)
 HOVER_ALT_M = 1.0  # chosen: the paper gives no hover height over the fan; 1 m keeps the quad in the jet
 LIMIT_TOLERANCE_DEG = 0.5  # chosen: "reached the stop" = within 0.5 deg of the deflection limit
 
@@ -59,8 +58,12 @@ class Protocol:
 
     @property
     def before(self) -> tuple[float, float]:
-        """Window before each disturbance (the reference for the net-thrust rise), s from its start."""
-        return (-SETTLE_S, 0.0)
+        """Window before each disturbance (the reference for the net-thrust rise), s from its start:
+        the settled air that ends the previous run (the fan's settle time, the plate's wait out)."""
+        from sitl.environment import fan, plate
+
+        settle_us = self._params[fan.P_SETTLE_US] if self.disturbance == "fan" else self._params[plate.P_WAIT_US]
+        return (float(-settle_us * 1e-6), 0.0)
 
     @property
     def window(self) -> tuple[float, float]:

@@ -72,15 +72,16 @@ def fly_jobs(jobs: list[Job], workers: int, progress: bool = True) -> list[Recor
             return [f.result() for f in futures]
 
 
-def run_trials(names: list[str], modes: list[str], runs: int, seed: int, out: Callable[[str], Path], workers: int,
+def run_trials(names: list[str], modes: list[str], runs: int | None, seed: int, out: Callable[[str], Path], workers: int,
                direct: bool, progress: bool = True) -> dict[str, Analysis]:
-    """Fly, analyse and write every named trial; `out(name)` is that trial's folder."""
+    """Fly, analyse and write every named trial; `out(name)` is that trial's folder; `runs` None
+    flies each protocol's own count (the paper's 10)."""
     for m in modes:
         script.tfb_value(m)  # refuse an unknown mode before anything flies
     folders = {n: out(n) for n in names}
     for f in folders.values():
         f.mkdir(parents=True, exist_ok=True)
-    jobs = [Job(n, m, runs, seed, direct, str(folders[n])) for n in names for m in modes]
+    jobs = [Job(n, m, runs or protocols.get(n).runs, seed, direct, str(folders[n])) for n in names for m in modes]
     records = fly_jobs(jobs, workers, progress)
     results = {}
     for name in names:

@@ -15,7 +15,7 @@ ALL = "all"
 def add_parser(sub) -> None:
     p = sub.add_parser("trial", help="rerun a paper experiment in the SITL and report its metrics and figures")
     p.add_argument("name", choices=[*protocols.PROTOCOLS, ALL], metavar="NAME", help=f"{', '.join(protocols.PROTOCOLS)} or {ALL}")
-    p.add_argument("--runs", type=int, default=10, help="disturbance runs per controller (default 10, as the paper)")
+    p.add_argument("--runs", type=int, help="disturbance runs per controller (default 10, as the paper)")
     p.add_argument("--modes", default="thrust,classic", help="controllers: thrust (TFB_ENABLE=1), classic (0); default both")
     p.add_argument("--seed", type=int, default=1, help="world seed, the same for both controllers (default 1)")
     p.add_argument("--out", type=Path, help="output folder (default results/<NAME>-<UTC time>/; with all, one sub-folder per trial)")
@@ -32,7 +32,7 @@ def run(args) -> int:
 
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     bad = [m for m in modes if m not in ("thrust", "classic")] or ([] if modes else ["(none)"])
-    if bad or args.runs < 1 or args.workers < 1 or len(set(modes)) != len(modes):
+    if bad or (args.runs is not None and args.runs < 1) or args.workers < 1 or len(set(modes)) != len(modes):
         print(f"error: --modes takes thrust and/or classic once each; --runs and --workers are >= 1 (got modes {modes})", file=sys.stderr)
         return 2
     names = list(protocols.PROTOCOLS) if args.name == ALL else [args.name]
