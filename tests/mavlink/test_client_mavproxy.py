@@ -4,6 +4,7 @@ parameter download, param set, GUIDED, arm, takeoff, `wp load` of a QGC WPL 110 
 from __future__ import annotations
 
 import queue
+import re
 import subprocess
 import sys
 import threading
@@ -60,6 +61,12 @@ class MavProxy:
         self.proc.wait(timeout=10)
 
 
+def show_param(mp: MavProxy, name: str) -> float:
+    mp.send(f"param show {name}")
+    line = mp.expect(f"{name} ")
+    return float(re.search(rf"{name}\s+(-?[0-9.]+)", line).group(1))  # a prompt may follow on the line
+
+
 @pytest.fixture
 def mavproxy(sitl, gcs, tmp_path):
     port = free_port()
@@ -86,8 +93,7 @@ def test_mavproxy_params_guided_takeoff_and_auto_mission(mavproxy):
     assert n > 50
     mp.send("param set TFB_ENABLE 0")
     for _ in range(50):  # MAVProxy's table takes the vehicle's echo; show it until it has
-        mp.send("param show TFB_ENABLE")
-        if float(mp.expect("TFB_ENABLE").split()[-1]) == 0.0:
+        if show_param(mp, "TFB_ENABLE") == 0.0:
             break
         time.sleep(0.1)
     else:
@@ -111,11 +117,6 @@ def test_mavproxy_params_guided_takeoff_and_auto_mission(mavproxy):
     assert [m.param_value for m in read_tlog(proc.log_dir, "PARAM_VALUE") if m.param_id == "TFB_ENABLE"][-1] == 0.0
     reached = [m.seq for m in read_tlog(proc.log_dir, "MISSION_ITEM_REACHED")]
     assert reached == [1, 2, 3]
-
-
-def show_param(mp: MavProxy, name: str) -> float:
-    mp.send(f"param show {name}")
-    return float(mp.expect(f"{name} ").split()[-1])
 
 
 def test_mavproxy_needs_the_signing_key(sitl, tmp_path):
