@@ -8,10 +8,8 @@ from numba import njit
 
 
 @njit(cache=True)
-def rotate(q, i, vx, vy, vz):
-    """Body vector (vx, vy, vz) in NED, with the unit quaternion q[i:i+4]."""
-    w, x, y, z = q[i], q[i + 1], q[i + 2], q[i + 3]
-    # v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z)
+def _rotate(w, x, y, z, vx, vy, vz):
+    """(vx, vy, vz) rotated by the unit quaternion (w, x, y, z): v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z)."""
     tx = 2.0 * (y * vz - z * vy)
     ty = 2.0 * (z * vx - x * vz)
     tz = 2.0 * (x * vy - y * vx)
@@ -23,17 +21,15 @@ def rotate(q, i, vx, vy, vz):
 
 
 @njit(cache=True)
+def rotate(q, i, vx, vy, vz):
+    """Body vector (vx, vy, vz) in NED, with the unit quaternion q[i:i+4]."""
+    return _rotate(q[i], q[i + 1], q[i + 2], q[i + 3], vx, vy, vz)
+
+
+@njit(cache=True)
 def rotate_inverse(q, i, vx, vy, vz):
     """NED vector (vx, vy, vz) in body FRD (rotation by the conjugate quaternion)."""
-    w, x, y, z = q[i], -q[i + 1], -q[i + 2], -q[i + 3]
-    tx = 2.0 * (y * vz - z * vy)
-    ty = 2.0 * (z * vx - x * vz)
-    tz = 2.0 * (x * vy - y * vx)
-    return (
-        vx + w * tx + (y * tz - z * ty),
-        vy + w * ty + (z * tx - x * tz),
-        vz + w * tz + (x * ty - y * tx),
-    )
+    return _rotate(q[i], -q[i + 1], -q[i + 2], -q[i + 3], vx, vy, vz)
 
 
 @njit(cache=True)

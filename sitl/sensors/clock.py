@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from sitl.config import ConfigError
-from sitl.environment.noise import NoiseBlock
+from sitl.environment.noise import NoiseBlock, take_row
 
 STAMP = 0  # ring columns common to every sensor
 VISIBLE = 1
@@ -60,6 +60,25 @@ def ring_row(state, count_index, ring):
     n = int(state[count_index])
     state[count_index] = n + 1
     return n % ring.shape[0]
+
+
+@njit(cache=True)
+def stamp_row(state, ring, stamp, latency_us):
+    """Claim the next ring row for a sample taken at `stamp` and visible `latency_us` later; its index."""
+    r = ring_row(state, H_COUNT, ring)
+    ring[r, STAMP] = stamp
+    ring[r, VISIBLE] = stamp + latency_us
+    return r
+
+
+@njit(cache=True)
+def open_sample(state, rate_hz, latency_us, noise, ring, t_us):
+    """If a sample is due at tick `t_us`: its noise row and its stamped ring row; else (-1, -1)."""
+    stamp = due_stamp(state, rate_hz, t_us)
+    if stamp < 0:
+        return -1, -1
+    row = take_row(state, noise)
+    return row, stamp_row(state, ring, stamp, latency_us)
 
 
 class Delivery:

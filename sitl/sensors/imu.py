@@ -17,8 +17,7 @@ from numba import njit
 
 from flightstack.types import ImuSample
 from sitl.config import Spec, load_config
-from sitl.environment.noise import take_row
-from sitl.sensors.clock import H_COUNT, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
+from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
 
 SCHEMA = {
     "imu.rate": Spec("Hz", positive=True),
@@ -84,13 +83,9 @@ def imu_sample(state, params, noise, ring, t_us, q, rates, specific_force):
     specific_force  (3,) specific force in body FRD, m/s^2 (at rest about (0, 0, -g))
     Consumes one noise row (9 normals) per sample.
     """
-    stamp = due_stamp(state, params[P_RATE], t_us)
-    if stamp < 0:
+    row, r = open_sample(state, params[P_RATE], params[P_LATENCY_US], noise, ring, t_us)
+    if r < 0:
         return False
-    row = take_row(state, noise)
-    r = ring_row(state, H_COUNT, ring)
-    ring[r, 0] = stamp
-    ring[r, 1] = stamp + params[P_LATENCY_US]
     v = ring[r, RING_VALUES:]  # true values first, then bias, noise and resolution in place
     w, x, y, z = q[0], q[1], q[2], q[3]
     v[0] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))

@@ -29,8 +29,7 @@ from numba import njit
 
 from flightstack.types import LoadCellSample
 from sitl.config import Spec, load_config
-from sitl.sensors.clock import H_COUNT, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
-from sitl.environment.noise import take_row
+from sitl.sensors.clock import N_HEADER, STAMP, SampledSensor, check_rate, open_sample
 
 MAX_ROTORS = 4
 
@@ -131,17 +130,13 @@ def loadcell_convert(state, params, noise, ring, t_us, out):
 
     Consumes one noise row per conversion. `out` needs state[S_N] elements.
     """
-    stamp = due_stamp(state, params[P_RATE], t_us)
-    if stamp < 0:
+    row, r = open_sample(state, params[P_RATE], 0, noise, ring, t_us)  # delivered on conversion
+    if r < 0:
         return False
-    row = take_row(state, noise)
-    r = ring_row(state, H_COUNT, ring)
-    ring[r, 0] = stamp
-    ring[r, 1] = stamp
     n = int(state[S_N])
     rating, lsb, code_max, tau = params[P_RATING], params[P_LSB], params[P_CODE_MAX], params[P_TAU]
     taring = state[S_TARE_LEFT] > 0.0
-    late = (t_us - stamp) * 1e-6  # the ADC samples at its stamp, up to a tick before now
+    late = (t_us - ring[r, STAMP]) * 1e-6  # the ADC samples at its stamp, up to a tick before now
     for k in range(n):
         i = S_ROTORS + NR * k
         w = state[i + R_OMEGA]

@@ -17,7 +17,7 @@ from numba import njit
 from flightstack.types import MocapSample
 from sitl.config import Spec, load_config
 from sitl.environment.noise import normal_to_uniform, take_row
-from sitl.sensors.clock import H_COUNT, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
+from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, due_stamp, stamp_row
 
 SCHEMA = {
     "mocap.rate": Spec("Hz", positive=True),
@@ -60,9 +60,7 @@ def mocap_sample(state, params, noise, ring, t_us, position, q):
     row = take_row(state, noise)
     if normal_to_uniform(noise[row, 6]) < params[P_DROP]:
         return False
-    r = ring_row(state, H_COUNT, ring)
-    ring[r, 0] = stamp
-    ring[r, 1] = stamp + params[P_LATENCY_US]
+    r = stamp_row(state, ring, stamp, params[P_LATENCY_US])
     for k in range(3):
         ring[r, RING_POS + k] = position[k] + params[P_POS_NOISE] * noise[row, k]
     vx = params[P_ATT_NOISE] * noise[row, 3]

@@ -15,8 +15,7 @@ from numba import njit
 
 from flightstack.types import PowerSample
 from sitl.config import Spec, load_config
-from sitl.environment.noise import take_row
-from sitl.sensors.clock import H_COUNT, N_HEADER, SampledSensor, check_rate, due_stamp, ring_row
+from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
 
 SCHEMA = {
     "ina226.rate": Spec("Hz", positive=True),
@@ -63,13 +62,9 @@ def power_sample(state, params, noise, ring, t_us, voltage, current):
 
     Consumes one noise row (2 normals) per reading.
     """
-    stamp = due_stamp(state, params[P_RATE], t_us)
-    if stamp < 0:
+    row, r = open_sample(state, params[P_RATE], params[P_LATENCY_US], noise, ring, t_us)
+    if r < 0:
         return False
-    row = take_row(state, noise)
-    r = ring_row(state, H_COUNT, ring)
-    ring[r, 0] = stamp
-    ring[r, 1] = stamp + params[P_LATENCY_US]
     fs = params[P_SHUNT_FS]
     ring[r, RING_V] = _quantise(voltage + params[P_BUS_NOISE] * noise[row, 0], params[P_BUS_LSB], 0.0, params[P_BUS_FS])
     shunt = _quantise(current * params[P_SHUNT] + params[P_SHUNT_NOISE] * noise[row, 1], params[P_SHUNT_LSB], -fs, fs)
