@@ -2,10 +2,11 @@
 
 Every step waits on simulated time, never on the wall clock, and the timeline is absolute: arm at
 ARM_AT_US, the first disturbance at FIRST_START_US, each next one the moment the last run ends.
-The SITL starts a SIM_*_SEQ disturbance on the first whole 100 ms after the set arrives and
-announces the instant, so the script sends each set SLOT_MARGIN_US before the instant it wants:
-a ground station that answers within that margin of simulated time gets exactly that instant,
-as the in-process way always does, and both meet the same turbulence and sensor noise.
+Each group of commands is sent while the SITL holds its clock (SIM_HOLD_AT) at a chosen instant,
+and the next hold is what releases it, so every command takes effect at exactly that instant
+over a socket as in process, and both ways meet the same turbulence and sensor noise. The SITL
+starts a SIM_*_SEQ disturbance on the first whole 100 ms after the set arrives and announces it;
+the script holds SLOT_MARGIN_US before the instant it wants and sends the set there.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ FIRST_START_US = 18_000_000  # chosen: 8 s after arming to level the rig or take
 SLOT_US = 100_000  # the SITL's start alignment (sitl.process.SCHEDULE_ALIGN_US)
 SLOT_MARGIN_US = 90_000  # send a start this long before the slot wanted (< SLOT_US)
 TAIL_US = 200_000  # telemetry past the last run's window, so every stream covers all of it
+HOLD = "SIM_HOLD_AT"  # the SITL's clock hold (sitl.process)
 
 
 class Vehicle(Interface):
@@ -46,31 +48,34 @@ def fly(v: Vehicle, protocol: Protocol, mode: str, runs: int, on_run: Callable[[
     run_us = round(protocol.run_s * 1e6)
     if run_us % SLOT_US:
         raise ValueError(f"{protocol.name}: a run of {run_us} us does not end on a {SLOT_US} us start slot")
-    v.set_param("TFB_ENABLE", tfb_value(mode))
-    v.run_until(ARM_AT_US)
-    if protocol.flight:
-        v.set_mode("GUIDED")
-        v.arm()
-        v.takeoff(HOVER_ALT_M)
-    else:
-        v.set_mode("STABILIZE")
-        v.arm()
     fan = protocol.disturbance == "fan"
+    seq = ("SIM_FAN_SEQ", 1) if fan else ("SIM_PLATE_SEQ", runs)  # the plate's cycles all follow from one set, as the paper's did
+    sends = range(runs) if fan else range(1)
+    end_us = FIRST_START_US + runs * run_us + TAIL_US
+    holds = [ARM_AT_US, *(FIRST_START_US + k * run_us - SLOT_MARGIN_US for k in sends), end_us]
+    v.set_param("TFB_ENABLE", tfb_value(mode))
+    v.set_param(HOLD, holds[0] * 1e-6)
     starts: list[int] = []
-    for k in range(runs):
-        wanted = starts[-1] + run_us if starts else FIRST_START_US  # back to back: the next as the last ends
-        sends = fan or k == 0  # the plate's cycles all follow from its one set, as the paper's did
-        v.run_until(wanted - (SLOT_MARGIN_US if sends else 0))
-        if k:
-            on_run(k - 1)
-        if sends:
-            v.set_param(*(("SIM_FAN_SEQ", 1) if fan else ("SIM_PLATE_SEQ", runs)))
-            starts.append(v.wait_start(k if fan else 0))
-        else:
-            starts.append(wanted)
-    v.run_until(starts[-1] + run_us + TAIL_US)
+    for i, at in enumerate(holds):
+        v.run_until(at)  # the SITL holds here: what follows takes effect at `at`, to the microsecond
+        if i == 0:
+            v.set_mode("GUIDED" if protocol.flight else "STABILIZE")
+            v.arm()
+            if protocol.flight:
+                v.takeoff(HOVER_ALT_M)
+        elif at < end_us:
+            v.set_param(*seq)
+        elif protocol.flight:
+            v.set_mode("LAND")
+        v.set_param(HOLD, holds[i + 1] * 1e-6 if i + 1 < len(holds) else 0.0)  # run on to the next hold
+        if 0 < i < len(holds) - 1:
+            starts.append(v.wait_start(i - 1))
+            if i > 1:
+                on_run(i - 2)
+    if not fan:  # the plate's later cycles follow its first back to back
+        starts += [starts[0] + k * run_us for k in range(1, runs)]
     on_run(runs - 1)
     if protocol.flight:
-        v.set_mode("LAND")
         v.wait_disarmed()
     return v.record(mode, tuple(starts))
+

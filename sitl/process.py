@@ -11,6 +11,11 @@ the fan schedule / N plate cycles at the next whole 100 ms of simulated time aft
 announced by a STATUSTEXT ("fan schedule started at t_us=<us>") and a NAMED_VALUE_FLOAT (`FAN_T0` /
 `PLATE_T0`: value = start in s, time_boot_ms = start in ms, exact) so a ground station can align runs. SIM_FAN_SEQ=0 stops the fan schedule and
 returns to the constant SIM_FAN_THR.
+
+SIM_HOLD_AT=T holds the simulation once its clock reaches T (rounded to a whole frame): no frame
+runs, the links are still read and answered, so a ground station's commands all take effect at
+that one instant, whatever the wall clock did; setting it to 0 or to a later time runs on. This is
+what makes a trial over MAVLink meet exactly the instants of the in-process (`--direct`) one.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from flightstack import scheduler
 from flightstack.commander.commander import Commander
 from flightstack.commander.geo import GeoOrigin
 from flightstack.commander.params import COMMANDER_PARAMS
@@ -39,6 +45,8 @@ DEFAULT_URLS = ("udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540")
 DEFAULT_HOME = "47.397742,8.545594,488.0"  # the PX4/MAVSDK SITL default spot (Zurich), AMSL m
 SCHEDULE_ALIGN_US = 100_000  # SIM_*_SEQ schedules start on a whole 100 ms of simulated time
 FAN_PLACEMENTS = ("below-rotor0", "below-quad", "crosswind-rotor0")
+HOLD_POLL_S = 0.001  # wall time between link reads while held
+FRAME_US = scheduler.FRAME_US
 _F, _I = ParamType.FLOAT, ParamType.INT
 
 
@@ -52,6 +60,7 @@ def sim_params(vehicle: str) -> tuple[ParamDef, ...]:
         ParamDef("SIM_WIND_SPD", _F, "m/s", 0.0, 30.0, 0.0, "steady wind speed"),
         ParamDef("SIM_WIND_DIR", _F, "deg", 0.0, 360.0, 0.0, "direction the wind blows from (compass)"),
         ParamDef("SIM_WIND_TURB", _F, "m/s", 0.0, 10.0, 0.0, "Dryden gust intensity (sigma of the along-wind gust)"),
+        ParamDef("SIM_HOLD_AT", _F, "s", 0.0, 1e6, 0.0, "hold simulated time here (0: run); links are still served"),
     )
 
 
@@ -195,9 +204,22 @@ class Sitl:
         self.knobs.step(t_us)
         self.commander.step(t_us)
 
+    @property
+    def held(self) -> bool:
+        hold = self.params["SIM_HOLD_AT"]
+        return hold > 0.0 and self.lockstep.t_us >= round(hold * 1e6 / FRAME_US) * FRAME_US
+
     def step(self) -> None:
-        """One frame: mocap in, links read, commander, controller, world; then telemetry and logs."""
+        """One frame: mocap in, links read, commander, controller, world; then telemetry and logs.
+        While held (SIM_HOLD_AT), only the links are read and answered (parameter echoes, and a
+        heartbeat after any message so a mode change or arming shows without simulated time passing)."""
         self.endpoint.t_us = self.lockstep.t_us
+        if self.held:
+            ep = self.endpoint
+            if ep.poll(self.lockstep.t_us):  # answers now: parameter echoes, and a heartbeat for a new mode or arming
+                ep.params.pump(ep.broadcast)
+                ep.broadcast(ep.builder.heartbeat(self.lockstep.t_us))
+            return
         self.lockstep.step_frame()
         t = self.lockstep.t_us
         self._loadcell_health()
@@ -232,7 +254,9 @@ class Sitl:
         try:
             while not self.stop_requested and (self.end_us is None or self.lockstep.t_us < self.end_us):
                 self.step()
-                if self.speed != float("inf"):
+                if self.held:
+                    time.sleep(HOLD_POLL_S)
+                elif self.speed != float("inf"):
                     ahead = (self.lockstep.t_us - sim0) / 1e6 / self.speed - (time.monotonic() - wall0)
                     if ahead > 0:
                         time.sleep(ahead)

@@ -107,13 +107,16 @@ class Endpoint:
         }
 
     # -- input -----------------------------------------------------------------------------------
-    def poll(self, t_us: int) -> None:
-        """Handle everything that arrived on every link."""
+    def poll(self, t_us: int) -> int:
+        """Handle everything that arrived on every link; how many messages that was."""
         self.t_us = t_us
+        n = 0
         for link in self.links:
             for msg in link.receive():
                 self._log(msg.get_msgbuf())
                 self.handle(msg, link)
+                n += 1
+        return n
 
     def inject(self, msg) -> None:
         """An in-process component's message, taken through the same parse and dispatch as the wire."""

@@ -53,7 +53,10 @@ class Streams:
             self.interval_us[name] = int(interval_us)
         else:
             raise ValueError(f"interval {interval_us!r} us: expected -1, 0 or (0, {MAX_INTERVAL_US}]")
-        self._next_us[name] = t_us
+        interval = self.interval_us[name]
+        # on the interval's own grid of simulated time, so the stamps a stream carries do not depend
+        # on when (in wall-clock terms) a ground station asked for it
+        self._next_us[name] = -(-t_us // interval) * interval if interval else t_us
 
     def set_group_rate(self, stream_id: int, rate_hz: float, on: bool, t_us: int) -> None:
         """REQUEST_DATA_STREAM: one group (or all, MAV_DATA_STREAM_ALL) at rate_hz, or off."""

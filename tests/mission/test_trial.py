@@ -1,12 +1,9 @@
 """`flightstack trial`: the summary schema of issue 5, and `--direct` giving the numbers of MAVLink.
 
-Both ways fly the same absolute simulated timeline and the SITL starts every disturbance on the
-instant the script asks for (asserted exactly). Between those instants a command (mode, arm,
-take-off) reaches the vehicle in the frame after the heartbeat it waits for, or, from a ground
-station descheduled for a millisecond on a loaded machine, a frame later. The rigs are stable
-loops and agree to 2 % (or one BNO055 quantum of 1/16 deg, 0.05 percentage points, 1 mm); the
-quad over the fan oscillates by tens of degrees, so a frame's difference in take-off grows, and
-free flight is held to 15 % (0.1 in the fraction).
+Both ways fly the same absolute simulated timeline: every group of commands is sent while the SITL
+holds its clock (SIM_HOLD_AT) at the instant the script chose, telemetry streams run on their own
+grid of simulated time, and the world's noise is indexed by simulated time. So the two ways give
+the same numbers, to the last bit, whatever the wall clock did.
 """
 
 import json
@@ -20,10 +17,6 @@ MODE_KEYS = {
     "runs", "max_abs_pitch_deg", "mean_abs_pitch_deg", "runs_hit_limit", "net_thrust_rise_pct",
     "mean_norm_error", "peak_norm_error", "rms_error_m", "max_error_m",
 }
-ABS_TOL = {"max_abs_pitch_deg": 1 / 16, "mean_abs_pitch_deg": 1 / 16, "net_thrust_rise_pct": 0.05,
-           "rms_error_m": 1e-3, "max_error_m": 1e-3, "mean_error_m": 1e-3}
-
-
 def fly(tmp_path, name, runs, *extra):
     out = tmp_path / ("direct" if "--direct" in extra else "mavlink")
     assert main(["trial", name, "--runs", str(runs), "--seed", "3", "--workers", "2", "--out", str(out), "--quiet", *extra]) == 0
@@ -31,17 +24,9 @@ def fly(tmp_path, name, runs, *extra):
 
 
 def assert_same(a, b, flight):
-    rel = 0.15 if flight else 0.02
+    assert a["modes"] == b["modes"]
     if flight:
-        assert a["fraction_thrust_below_classic"] == pytest.approx(b["fraction_thrust_below_classic"], abs=0.1)
-    for mode in ("thrust", "classic"):
-        assert a["modes"][mode]["starts_s"] == b["modes"][mode]["starts_s"]
-        for key, va in a["modes"][mode].items():
-            vb = b["modes"][mode][key]
-            if isinstance(va, float):
-                assert va == pytest.approx(vb, rel=rel, abs=ABS_TOL.get(key, 0.005)), (mode, key)
-            else:
-                assert va == vb, (mode, key)
+        assert a["fraction_thrust_below_classic"] == b["fraction_thrust_below_classic"]
 
 
 def error_from_sitl_tlogs(out):
