@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from mission import events
+from mission import child, events
 from mission.gcs import MAV, GcsError, GroundStation
 from mission.protocols import Protocol
 from mission.record import Record, Series
@@ -145,13 +145,7 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str) -> T
         return f" (flightstack sitl exited with {proc.returncode}: {' | '.join(tail)})"
 
     def release() -> None:
-        if proc.poll() is None:
-            proc.terminate()
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        child.stop(proc)
         stderr.close()
 
     return TrialVehicle(gs, protocol, diagnose, release)

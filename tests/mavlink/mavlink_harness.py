@@ -19,6 +19,7 @@ from flightstack.commander.geo import GeoOrigin  # noqa: E402
 from flightstack.commander.params import COMMANDER_PARAMS  # noqa: E402
 from flightstack.params import ParamTable  # noqa: E402
 from flightstack.params.defs import DEFS  # noqa: E402
+from mission import child  # noqa: E402
 from sitl.process import DEFAULT_HOME, Sitl, sim_params  # noqa: E402
 from mavlink_fakes import FakeFC, FakeLockstep, FakeWorld  # noqa: E402
 
@@ -116,14 +117,7 @@ class SitlProcess:
         return self.proc.stdout.read().decode(errors="replace") if self.proc.poll() is not None else ""
 
     def close(self) -> int:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        return self.proc.returncode
+        return child.stop(self.proc, timeout=20)
 
 
 def read_tlog(log_dir, types) -> list:

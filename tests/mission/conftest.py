@@ -3,6 +3,7 @@
 import struct
 
 import pytest
+from mission import child
 from mission.mavlink2 import mavutil
 
 MAV = mavutil.mavlink
@@ -67,9 +68,4 @@ def sitl():
 
     yield start
     for p in procs:
-        p.terminate()
-        try:
-            p.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+        child.stop(p)
