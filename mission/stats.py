@@ -71,6 +71,14 @@ def _p(value) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _spread(d, x, y) -> bool:
+    """Whether the differences vary by more than their own rounding (a few ulps of the values they
+    were taken from): a constant difference computed in floating point has a spread of ~1e-16, over
+    which a t statistic is rounding noise (and scipy warns of catastrophic cancellation)."""
+    scale = max(float(np.max(np.abs(x))), float(np.max(np.abs(y))))
+    return float(np.ptp(d)) > 8 * np.finfo(float).eps * scale
+
+
 def paired(a, b, seed: int, level: float = LEVEL) -> Paired:
     """Statistics of the paired difference a - b (a[k] and b[k] are one pair)."""
     x, y = _sample(a), _sample(b)
@@ -78,7 +86,7 @@ def paired(a, b, seed: int, level: float = LEVEL) -> Paired:
         raise ValueError(f"paired samples need equal, non-zero lengths (got {x.size} and {y.size})")
     d = x - y
     t_p = w_p = None
-    if d.size >= 2 and np.std(d) > 0:
+    if d.size >= 2 and _spread(d, x, y):
         t_p = _p(stats.ttest_rel(x, y).pvalue)
     if d.size >= 2 and np.any(d != 0):
         w_p = _p(stats.wilcoxon(x, y).pvalue)

@@ -56,6 +56,11 @@ def test_paired_difference_by_hand():
 def test_what_a_sample_cannot_support_is_none():
     p = stats.paired([1.0, 2.0], [1.0, 2.0], seed=0)  # no difference at all
     assert p.diff_mean == 0.0 and p.t_test_p is None and p.wilcoxon_p is None and p.ci95 == [0.0, 0.0]
+    # a constant difference of 0.5, but of values computed apart: the differences' last bits differ
+    b, a = np.array([8.1, 18.1, 28.1]) + 0.05, np.array([8.1, 18.1, 28.1]) - 0.45
+    same = stats.paired(a, b, seed=0)
+    assert np.ptp(a - b) > 0 and same.t_test_p is None and same.diff_mean == pytest.approx(-0.5)
+    assert stats.paired(a + np.array([0.0, 1e-9, 0.0]), b, seed=0).t_test_p is not None  # a real spread
     one = stats.paired([3.0], [1.0], seed=0)
     assert one.diff_mean == 2.0 and one.ci95 is None and one.ci95_bootstrap is None and one.t_test_p is None
     with pytest.raises(ValueError):
