@@ -158,7 +158,7 @@ def p_outputs(k, thr, t0, n, out):
     x = k.x
     for j in range(n):
         x[L.X_VEL] += 1e-9
-        plant_outputs(x, thr, k.p, k.g, k.a, k.b, True)
+        plant_outputs(x, thr, k.p, k.g, k.a, k.b, k.p[L.P_DT])
         ground_contact(x, k.p, k.a, 4)
 
 

@@ -75,12 +75,14 @@ from numba.experimental import structref
 
 from flightstack.types import EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PowerSample, Quat, Vec3
 from flightstack.bundle import bundle_maker, bundle_type
+from sitl.borrowed import borrowed
 from sitl.config import ConfigError
 from sitl.environment import FAN_PLACEMENTS
 from sitl.environment.fan import S_BEND_ROTOR, S_LEVEL, Fan, fan_compose, fan_disc_shape, fan_set_deflection, fan_step, load_fan_params
 from sitl.environment.noise import take_row
 from sitl.environment.plate import S_Z_GROUND, S_Z_TOP, Plate, load_plate_params, plate_cover, plate_moving, plate_placed, plate_step
 from sitl.environment.wind import Wind, load_wind_params, wind_gusty, wind_step, wind_velocity
+from sitl.fastmath import FASTMATH
 from sitl.faults import F_BAT_ON, F_MOTOR_MASK, Faults, apply_loadcell_faults, apply_mocap_faults, apply_motor_faults, battery_step
 from sitl.physics import layout as L
 from sitl.physics.dynamics import beam_pitch
@@ -138,7 +140,8 @@ class WorldKernelType(nbtypes.StructRef):
 
 
 class WorldKernel(structref.StructRefProxy):
-    """World.kernel seen from Python: a handle that compiled calls take as one argument."""
+    """World.kernel seen from Python: a handle that compiled calls take as one argument. Its fields
+    are views without a reference count (sitl.borrowed); `arrays` (set by World) owns them."""
 
 
 KERNEL_TYPE = bundle_type(WorldKernelType, KERNEL_FIELDS)
@@ -150,25 +153,25 @@ def _new_kernel(x, p, g, a, b, work, vrs_noise, vrs_state, thr, clock, wind_air,
                 moc_s, moc_p, moc_n, moc_r, pow_s, pow_p, pow_n, pow_r, flt, flt_n, reads,
                 gyr_s, gyr_p, gyr_n, gyr_r, esc_s, esc_p, esc_n, esc_r):  # fmt: skip
     k = structref.new(KERNEL_TYPE)
-    k.x, k.p, k.g, k.a, k.b, k.work = x, p, g, a, b, work
-    k.vrs_noise, k.vrs_state, k.thr, k.clock, k.wind_air, k.fan_air = vrs_noise, vrs_state, thr, clock, wind_air, fan_air
-    k.fan_shape = fan_shape
-    k.fan_s, k.fan_p, k.fan_n, k.plate_s, k.plate_p = fan_s, fan_p, fan_n, plate_s, plate_p
-    k.wind_s, k.wind_c, k.wind_n = wind_s, wind_c, wind_n
-    k.lc_s, k.lc_p, k.lc_n, k.lc_r = lc_s, lc_p, lc_n, lc_r
-    k.imu_s, k.imu_p, k.imu_n, k.imu_r = imu_s, imu_p, imu_n, imu_r
-    k.moc_s, k.moc_p, k.moc_n, k.moc_r = moc_s, moc_p, moc_n, moc_r
-    k.pow_s, k.pow_p, k.pow_n, k.pow_r = pow_s, pow_p, pow_n, pow_r
-    k.flt, k.flt_n, k.reads = flt, flt_n, reads
-    k.gyr_s, k.gyr_p, k.gyr_n, k.gyr_r = gyr_s, gyr_p, gyr_n, gyr_r
-    k.esc_s, k.esc_p, k.esc_n, k.esc_r = esc_s, esc_p, esc_n, esc_r
+    k.x, k.p, k.g, k.a, k.b, k.work = borrowed(x), borrowed(p), borrowed(g), borrowed(a), borrowed(b), borrowed(work)
+    k.vrs_noise, k.vrs_state, k.thr, k.clock, k.wind_air, k.fan_air = borrowed(vrs_noise), borrowed(vrs_state), borrowed(thr), borrowed(clock), borrowed(wind_air), borrowed(fan_air)
+    k.fan_shape = borrowed(fan_shape)
+    k.fan_s, k.fan_p, k.fan_n, k.plate_s, k.plate_p = borrowed(fan_s), borrowed(fan_p), borrowed(fan_n), borrowed(plate_s), borrowed(plate_p)
+    k.wind_s, k.wind_c, k.wind_n = borrowed(wind_s), borrowed(wind_c), borrowed(wind_n)
+    k.lc_s, k.lc_p, k.lc_n, k.lc_r = borrowed(lc_s), borrowed(lc_p), borrowed(lc_n), borrowed(lc_r)
+    k.imu_s, k.imu_p, k.imu_n, k.imu_r = borrowed(imu_s), borrowed(imu_p), borrowed(imu_n), borrowed(imu_r)
+    k.moc_s, k.moc_p, k.moc_n, k.moc_r = borrowed(moc_s), borrowed(moc_p), borrowed(moc_n), borrowed(moc_r)
+    k.pow_s, k.pow_p, k.pow_n, k.pow_r = borrowed(pow_s), borrowed(pow_p), borrowed(pow_n), borrowed(pow_r)
+    k.flt, k.flt_n, k.reads = borrowed(flt), borrowed(flt_n), borrowed(reads)
+    k.gyr_s, k.gyr_p, k.gyr_n, k.gyr_r = borrowed(gyr_s), borrowed(gyr_p), borrowed(gyr_n), borrowed(gyr_r)
+    k.esc_s, k.esc_p, k.esc_n, k.esc_r = borrowed(esc_s), borrowed(esc_p), borrowed(esc_n), borrowed(esc_r)
     return k
 
 
 make_kernel = bundle_maker(WorldKernelType, WorldKernel, KERNEL_FIELDS, _new_kernel)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def world_tick(kernel, throttle, t_us, loadcell_out):
     """One base tick from t_us: environment, plant, sensors at t_us + 1000. True on a load-cell round."""
     k = kernel
@@ -282,7 +285,7 @@ def set_fast_sensors(kernel, on, t_us):
         stop_clock(k.esc_s)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def run_ticks(kernel, throttle, t_us, n_ticks, loadcell_out):
     """n_ticks world ticks at constant throttle from t_us (the plant alone)."""
     for k in range(n_ticks):
@@ -383,6 +386,8 @@ class World:
         )  # fmt: skip
         self.kernel_arrays = {name: arrays[name] for name, _, _ in KERNEL_FIELDS}  # in the bundle's order
         self.kernel = make_kernel(**self.kernel_arrays)
+        if isinstance(self.kernel, WorldKernel):  # it holds unowned views (sitl.borrowed): its proxy keeps the arrays
+            self.kernel.arrays = self.kernel_arrays
         # (block, state whose [0] is the block's cursor), see sitl.environment.noise
         self._noise = [(pl.vrs, pl.vrs_state)] + [
             (m.noise, m.state) for m in (self.fan, self.wind, self.loadcells, self.imu, self.mocap, self.power, self.fc_gyro, self.esc)
@@ -534,7 +539,7 @@ class World:
         if rotor_speed is not None:
             x[L.X_OMEGA : L.X_OMEGA + self.n_rotors] = rotor_speed
         pl = self.plant
-        plant_outputs(x, pl.throttle, pl.p, pl.g, pl.a, pl.b, False)  # no finite-difference kick
+        plant_outputs(x, pl.throttle, pl.p, pl.g, pl.a, pl.b, 0.0)  # no finite-difference kick
         self._fan_shape[L.MAX_ROTORS] = 0.0  # the held disc averages were of the old pose
         for name, sensor in self._delivered.items():  # samples measured before are not of this pose
             sensor.delivery.take(2**62)

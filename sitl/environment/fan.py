@@ -53,6 +53,7 @@ from numba import njit
 
 from sitl.config import ConfigError, Spec, load_config
 from sitl.environment.noise import NoiseBlock, take_row
+from sitl.fastmath import FASTMATH
 
 SCHEMA = {
     "jet.diameter": Spec("m", positive=True),
@@ -82,7 +83,10 @@ P_TI0, P_TIL, P_TIS, P_TSW = range(14, 18)  # exit intensity, its development le
 # gain 1 - exp(-dt / tau), turbulence decay a = exp(-dt / T) and its drive sqrt(1 - a^2) (two exp
 # and a sqrt a tick otherwise)
 P_COEF_DT, P_GAIN, P_DECAY, P_DRIVE = range(18, 22)
-N_PARAMS = 22  # P_UEXIT: exit speed, P_TT: turbulence time, both at full throttle (computed at load)
+# jet_speeds' constants (computed at load): the reciprocals of the shear layer's width per sigma
+# and of the intensity's development length, so that a point costs one division (1 / sigma), not five
+P_INV_SHEAR_W, P_INV_TIL_D = range(22, 24)
+N_PARAMS = 24  # P_UEXIT: exit speed, P_TT: turbulence time, both at full throttle (computed at load)
 SQRT_PI = math.sqrt(math.pi)
 SQRT_E = math.sqrt(math.e)  # the normal-probability flank's vorticity thickness, in sigma
 
@@ -118,6 +122,8 @@ def load_fan_params(name: str = "fan", overrides: dict | None = None) -> np.ndar
     p[P_HOLD_US] = round(c["schedule.top_hold"] * 1e6)
     p[P_SETTLE_US] = round(c["schedule.settle_time"] * 1e6)
     p[P_N_UP] = n_up
+    p[P_INV_SHEAR_W] = 1.0 / (p[P_TSW] * SQRT_E)
+    p[P_INV_TIL_D] = 1.0 / (p[P_TIL] * p[P_D])
     p[P_UEXIT] = p[P_UT] / centreline_ratio(p, p[P_L])
     # one time scale for the turbulence: the spectrum's corner at the jet's preferred-mode frequency
     # f = St U_j / d at full throttle, T = 1 / (2 pi f)
@@ -126,13 +132,13 @@ def load_fan_params(name: str = "fan", overrides: dict | None = None) -> np.ndar
     return p
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def core_length(params):
     """Length x_c (m) of the potential core: where the top-hat core closes, d / (2 C)."""
     return params[P_D] / (2.0 * params[P_C])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def core_radius(params, x):
     """Radius r_c (m) of the top-hat core at axial distance x >= 0: the root of the momentum balance
     pi r_c^2 + pi^1.5 r_c sigma + pi sigma^2 = pi d^2 / 4 (module doc), 0 from x_c on."""
@@ -143,13 +149,13 @@ def core_radius(params, x):
     return 0.5 * (math.sqrt(d * d - (4.0 - math.pi) * sigma * sigma) - SQRT_PI * sigma)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def centreline_ratio(params, x):
     """U_c / U_j at axial distance x >= 0: 1 in the potential core, x_c / x beyond."""
     return min(1.0, core_length(params) / x) if x > 0.0 else 1.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _profile(rc, sigma, r):
     """`profile` of a section with core radius rc and flank width sigma (m)."""
     if r <= rc:
@@ -160,14 +166,14 @@ def _profile(rc, sigma, r):
     return math.exp(-0.5 * q * q)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def profile(params, x, r):
     """U / U_c at axial distance x >= 0 and radius r: 1 inside the core, the normal-probability
     flank exp(-(r - r_c)^2 / (2 sigma^2)) outside it (module doc)."""
     return _profile(core_radius(params, x), params[P_C] * x, r)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def jet_speed(params, level, x, r):
     """Mean jet speed (m/s) at axial distance `x` (m) from the outlet and radius `r` (m).
 
@@ -177,53 +183,61 @@ def jet_speed(params, level, x, r):
     return jet_speeds(params, level, x, r)[0]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def _half_width(params, rc, x):
     """`half_width` with the core radius rc (m) at x given."""
     return rc + math.sqrt(2.0 * LN2) * params[P_C] * x
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def half_width(params, x):
     """Half-width r_half (m) at axial distance x >= 0, where U = U_c / 2: r_c + sqrt(2 ln2) sigma."""
     return _half_width(params, core_radius(params, x), x)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def axis_intensity(params, x):
     """u' / U_c on the axis at axial distance x >= 0: from the exit intensity to the far field's."""
-    q = x / (params[P_TIL] * params[P_D])
+    q = x * params[P_INV_TIL_D]
     return params[P_TI] - (params[P_TI] - params[P_TI0]) * math.exp(-q * q)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def rms_speed(params, level, x, r):
     """Axial rms speed u' (m/s) at axial distance `x` (m) and radius `r` (m) at throttle fraction
     `level`: the larger of the axis's part and the shear layer's (module doc). Zero behind the outlet."""
     return jet_speeds(params, level, x, r)[1]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def jet_speeds(params, level, x, r):
     """(jet_speed, rms_speed) at one point, their common terms (core radius, centreline speed,
     profile) computed once: the held disc averages take both at 28 points every 4th tick, and
-    LLVM did not merge the repeated square roots and exponentials (~40 % of the cost)."""
+    LLVM did not merge the repeated square roots and exponentials (~40 % of the cost). The
+    centreline ratio x_c / x = (d / 2) / sigma and the two profiles' normalised radii share the one
+    division 1 / sigma (the others' reciprocals are parameters: P_INV_SHEAR_W, P_INV_TIL_D)."""
     if x < 0.0 or level <= 0.0:
         return 0.0, 0.0
-    uc = level * params[P_UEXIT] * centreline_ratio(params, x)
     rc = core_radius(params, x)
     sigma = params[P_C] * x
-    shape = _profile(rc, sigma, r)
+    axis = axis_intensity(params, x)
+    if sigma <= 0.0:  # the outlet plane: a top-hat at the exit speed, no shear layer yet
+        uc = level * params[P_UEXIT]
+        shape = 1.0 if r <= rc else 0.0
+        return uc * shape, uc * axis * shape
+    inv_sigma = 1.0 / sigma
+    uc = level * params[P_UEXIT] * min(1.0, 0.5 * params[P_D] * inv_sigma)  # centreline_ratio: x_c / x = (d / 2) / sigma
+    shape = 1.0
+    if r > rc:  # _profile's flank
+        q = (r - rc) * inv_sigma
+        shape = math.exp(-0.5 * q * q)
     # the mixing layer's rms profile, its width a multiple of the mean flank's vorticity thickness
-    width = params[P_TSW] * SQRT_E * params[P_C] * x
-    shear = 0.0
-    if width > 0.0:
-        q = (r - _half_width(params, rc, x)) / width
-        shear = params[P_TIS] * math.exp(-0.5 * q * q)
-    return uc * shape, uc * max(axis_intensity(params, x) * shape, shear)
+    q = (r - _half_width(params, rc, x)) * inv_sigma * params[P_INV_SHEAR_W]
+    shear = params[P_TIS] * math.exp(-0.5 * q * q)
+    return uc * shape, uc * max(axis * shape, shear)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def flux_share(params, x, radius):
     """Share of the jet's rho U^2 flux at axial distance x >= 0 that passes within `radius` (m) of
     the axis: the core's pi min(R, r_c)^2 plus the flank's integral out to R, over the whole."""
@@ -237,7 +251,7 @@ def flux_share(params, x, radius):
     return inside / whole
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def _jet_speeds(state, params, level, px, py, pz):
     """(mean, rms) jet speed (m/s) at the point (px, py, pz) (NED) at throttle fraction `level`, the bend included."""
     dx = px - state[S_OUTLET]
@@ -252,7 +266,7 @@ def _jet_speeds(state, params, level, px, py, pz):
     return jet_speeds(params, level, x, r)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def fan_compose(state, u, s, out):
     """Wind vector for mean speed u and rms speed s: along the axis plus the turbulence scaled by s."""
     ua = u + s * state[S_TURB]
@@ -262,7 +276,7 @@ def fan_compose(state, u, s, out):
         out[i] = ua * state[S_AXIS + i] + u1 * state[S_LAT1 + i] + u2 * state[S_LAT2 + i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def fan_wind(state, params, point, out):
     """Wind velocity (m/s, NED) the fan produces at `point` (NED, m), written into `out` (3).
 
@@ -281,7 +295,7 @@ DISC_COS = tuple(DISC_RING * math.cos(j * math.pi / 3.0) for j in range(6))
 DISC_SIN = tuple(DISC_RING * math.sin(j * math.pi / 3.0) for j in range(6))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def fan_disc_shape(state, params, hub, ex, ey, radius):
     """The jet's (mean, rms) speed at full throttle (m/s) averaged over the disc of `radius` (m)
     centred at `hub` (NED) spanned by the unit vectors `ex`, `ey` (NED). Both at throttle fraction
@@ -301,7 +315,7 @@ def fan_disc_shape(state, params, hub, ex, ey, radius):
     return u, rms
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def fan_disc_wind(state, params, hub, ex, ey, radius, out):
     """Fan wind (m/s, NED) averaged over the disc of `radius` (m) centred at `hub` (NED) spanned by
     the unit vectors `ex`, `ey` (NED), into `out` (3). The turbulence is coherent over the disc and
@@ -313,7 +327,7 @@ def fan_disc_wind(state, params, hub, ex, ey, radius, out):
     fan_compose(state, state[S_LEVEL] * u, state[S_LEVEL] * s, out)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def fan_set_deflection(state, params, hub, wake, induced, radius):
     """Bend the jet at the disc centred at `hub` (NED) whose far wake leaves along the unit vector
     `wake` (NED) at 2 `induced` (m/s): slope phi 2 v_i / U perpendicular to the axis (module doc)."""
@@ -333,7 +347,7 @@ def fan_set_deflection(state, params, hub, wake, induced, radius):
         state[S_BEND + k] = slope * (wake[k] - along * state[S_AXIS + k])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def fan_schedule_throttle(params, elapsed_us):
     """Throttle fraction 0..1 of the step schedule `elapsed_us` after it started (0 after its end)."""
     step_us = np.int64(params[P_STEP_US])
@@ -350,7 +364,7 @@ def fan_schedule_throttle(params, elapsed_us):
     return (n_up - 1 - (elapsed_us - hold_end) // step_us) * params[P_STEP]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def fan_schedule_duration_us(params):
     """Length (us) of one schedule run including its trailing settled air."""
     step_us = np.int64(params[P_STEP_US])
@@ -358,7 +372,7 @@ def fan_schedule_duration_us(params):
     return (2 * n_up - 1) * step_us + np.int64(params[P_HOLD_US]) + np.int64(params[P_SETTLE_US])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def fan_step(state, params, noise, t_us, dt):
     """Advance the fan by one tick of `dt` s ending at `t_us` (in place): schedule, spin-up, turbulence.
 

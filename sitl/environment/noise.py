@@ -59,6 +59,6 @@ class NoiseBlock:
                 "refill more often (see the model's capacity)"
             )
         if used:
-            self.noise[: self.rows - used] = self.noise[used:].copy()
-            self.noise[self.rows - used :] = self.rng.standard_normal((used, self.noise.shape[1]))
+            self.noise[: self.rows - used] = self.noise[used:]  # (numpy copies overlapping memory as if buffered)
+            self.rng.standard_normal(out=self.noise[self.rows - used :])  # the same draws, in place
         state[CURSOR] = 0.0

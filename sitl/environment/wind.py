@@ -99,7 +99,7 @@ def dryden_coefficients(speed, direction_deg, turbulence, altitude_m, min_airspe
     return c
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")  # (its literal offsets would compile it twice)
 def _filter2(state, i, coef, j, z1, z2):
     """One exact step of a second-order shaping filter: x <- A_d x + chol(Q_d) (z1, z2)."""
     x1, x2 = state[i], state[i + 1]

@@ -24,6 +24,7 @@ import math
 
 from numba import njit
 
+from sitl.fastmath import FASTMATH
 from sitl.physics.layout import (
     A_AIR,
     A_AIRB,
@@ -70,7 +71,7 @@ from sitl.physics.quaternion import normalise, rotate, rotate_inverse
 from sitl.physics.rotor import aero_torque, covered_ground_effect, descent_ratio, flapping_angle, hub_moment, thrust, translational_inflow_drop
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
     """Rotor i's aerodynamics at state x, (bvx, bvy, bvz) the body velocity in body axes, with the
     air velocity and ground effect held in aux (hold_inputs).
@@ -109,7 +110,7 @@ def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
     return t, fx, fy, fz, mx, my, mz, climb, xd, q
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def hold_inputs(x, p, g, a):
     """Per-rotor inputs held over a tick, from state x: disc air velocity in body axes, ground effect."""
     for i in range(g.shape[0]):
@@ -120,13 +121,13 @@ def hold_inputs(x, p, g, a):
         a[i, A_GE] = covered_ground_effect(p, a[i, A_COVER], a[i, A_PLATE] - hub_z, a[i, A_SURF] - hub_z)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def beam_pitch(x):
     """Rig beam angle (rad, +x end up) from the pure-pitch quaternion."""
     return 2.0 * math.atan2(x[X_Q + 2], x[X_Q])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def beam_torque(p, theta, rate):
     """Gravity, pivot friction and deflection-stop moments on the beam (N m, about body y)."""
     tau = -p[P_GRAV] * (p[P_STATIC_MX] * math.cos(theta) + p[P_STATIC_MZ] * math.sin(theta))
@@ -140,7 +141,7 @@ def beam_torque(p, theta, rate):
     return tau
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def derivative(x, throttle, p, g, a, dx):
     """dx/dt of the plant at state x (in place into dx) for ESC throttles throttle[:n]."""
     n = g.shape[0]
@@ -199,7 +200,7 @@ def derivative(x, throttle, p, g, a, dx):
     dx[X_Q + 3] = 0.5 * (qw * wr + qx * wq - qy * wp)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def midpoint_step(x, throttle, p, g, a, work):
     """Advance x (in place) by one tick P_DT with the explicit midpoint rule (second-order
     Runge-Kutta, two derivative evaluations); work is float64[2, NX] scratch.
@@ -222,13 +223,13 @@ def midpoint_step(x, throttle, p, g, a, work):
         x[X_OMEGA + i] = max(x[X_OMEGA + i], 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def at_the_ground(x, p):
     """True when the free body's CoG is at or below its landed height (ground_contact has work)."""
     return p[P_RIG] <= 0.0 and x[X_POS + 2] >= -p[P_CONTACT_H]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ground_contact(x, p, a, n):
     """Constraint contact with the ground plane z = 0 (free body only); returns True when resting."""
     if not at_the_ground(x, p):

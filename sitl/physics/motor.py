@@ -12,10 +12,11 @@ from __future__ import annotations
 
 from numba import njit
 
+from sitl.fastmath import FASTMATH
 from sitl.physics.layout import P_EMF, P_IR, P_LAMBDA, P_RES, P_RINT, X_OMEGA
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def bus_voltage(p, throttle, x, n):
     """V_bus for throttles throttle[:n] and the rotor speeds (rad/s) of state x (x[X_OMEGA:][:n];
     read in place: a slice would cost the compiled tick a reference count)."""
@@ -28,12 +29,12 @@ def bus_voltage(p, throttle, x, n):
     return num / den
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def motor_current(p, volts, omega):
     return (volts - p[P_LAMBDA] * omega) / p[P_RES]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def rotor_accel(p, volts, omega, drag):
     """wdot (rad/s^2) of a rotor at `omega` driven with `volts` against the aerodynamic torque
     `drag` (N m; sitl.physics.rotor.aero_torque, kQ w^2 in calm hover)."""

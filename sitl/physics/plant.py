@@ -20,6 +20,7 @@ from numba import njit
 
 from sitl.environment.noise import NoiseBlock, take_row
 
+from sitl.fastmath import FASTMATH
 from sitl.physics.dynamics import at_the_ground, ground_contact, hold_inputs, midpoint_step, rotor_wrench
 from sitl.physics.layout import (
     A_CLIMB,
@@ -55,7 +56,7 @@ from sitl.physics.rotor import fluctuation_step
 from sitl.physics.vehicle import Vehicle
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def plant_tick(x, throttle, p, g, a, b, work, vrs_noise, row):
     """Advance the plant by P_DT in place; vrs_noise[row, i] is rotor i's fresh standard normal."""
     n = g.shape[0]
@@ -67,14 +68,16 @@ def plant_tick(x, throttle, p, g, a, b, work, vrs_noise, row):
     midpoint_step(x, throttle, p, g, a, work)
     # (the call only when it has work: each call costs its array arguments' reference counts)
     b[B_CONTACT] = 1.0 if at_the_ground(x, p) and ground_contact(x, p, a, n) else 0.0
-    plant_outputs(x, throttle, p, g, a, b, True)
+    plant_outputs(x, throttle, p, g, a, b, p[P_DT])
 
 
-@njit(cache=True, error_model="numpy")
-def plant_outputs(x, throttle, p, g, a, b, differentiate):
-    """Write the tick outputs of state x into aux and bus (finite differences only if differentiate)."""
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def plant_outputs(x, throttle, p, g, a, b, dt):
+    """Write the tick outputs of state x into aux and bus: the accelerations as finite differences
+    over the tick `dt` (s), or none if dt is 0 (a float, not a bool flag: a literal True from
+    compiled code and a bool from Python would compile it twice)."""
     n = g.shape[0]
-    dt = p[P_DT]
+    differentiate = dt > 0.0
     hold_inputs(x, p, g, a)
     vbus = bus_voltage(p, throttle, x, n)
     ibat = 0.0
@@ -119,7 +122,7 @@ def plant_outputs(x, throttle, p, g, a, b, differentiate):
     b[B_ACC], b[B_ACC + 1], b[B_ACC + 2] = fx, fy, fz
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def run_plant(x, throttle, p, g, a, b, work, vrs_noise, vrs_state, n_ticks):
     """n_ticks plant ticks at constant throttle (environment inputs in aux held), for the tests."""
     for _ in range(n_ticks):
@@ -147,7 +150,7 @@ class Plant:
         self.vrs_state = np.zeros(1)
         self.vrs = NoiseBlock(rng, block_ticks, n)
         self.throttle = np.zeros(n)
-        plant_outputs(self.x, self.throttle, self.p, self.g, self.a, self.b, False)
+        plant_outputs(self.x, self.throttle, self.p, self.g, self.a, self.b, 0.0)
 
     def run(self, n_ticks: int, throttle) -> None:
         """n_ticks at constant throttle (clipped to 0..1), refilling the noise block as needed."""

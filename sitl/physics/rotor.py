@@ -55,6 +55,7 @@ import numpy as np
 from numba import njit
 from scipy.interpolate import PchipInterpolator
 
+from sitl.fastmath import FASTMATH
 from sitl.physics.layout import (
     P_FL_W0,
     P_FL_ZETA,
@@ -84,17 +85,18 @@ from sitl.physics.layout import (
 MIN_VH = 0.5  # m/s: floor of v_h in the fluctuation's time scale (a stopped rotor has v_h = 0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def hover_induced(p, omega):
     """Momentum-theory hover induced velocity v_h = w sqrt(kT / (2 rho A)) (m/s) at speed omega."""
     return omega * p[P_VH_GAIN]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def descent_curve(p, k, n, x):
     """The monotone cubic (PCHIP) through the n knots at p[k:] (layout.curve_size): abscissae
     p[k:k+n], values p[k+n:k+2n], then per segment j its coefficients c0..c3 in u = x - x_j;
-    held at the end values outside the knots."""
+    held at the end values outside the knots. (Inlined: its callers pass the knots' offsets as
+    literal constants, and each pair of literals would compile it once more.)"""
     if x <= p[k]:
         return p[k + n]
     if x >= p[k + n - 1]:
@@ -107,7 +109,7 @@ def descent_curve(p, k, n, x):
     return p[c] + u * (p[c + 1] + u * (p[c + 2] + u * p[c + 3]))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def descent_ratio(p, omega, climb):
     """x = V_d / v_h (0 in climb) for axial climb speed `climb` (m/s) through the air."""
     vh = hover_induced(p, omega)
@@ -116,13 +118,13 @@ def descent_ratio(p, omega, climb):
     return -climb / vh
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def mean_ratio(p, x):
     """Measured mean T/T_h at descent ratio x >= 0 (1 at hover; in climb the kc term acts instead)."""
     return descent_curve(p, P_DESC, N_DESC, x)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def rms_ratio(p, x):
     """Measured sigma(T) / mean T at descent ratio x >= 0 (its hover value in climb)."""
     return descent_curve(p, P_RMS, N_RMS, x)
@@ -168,7 +170,7 @@ def segment_coefficients(x, y):
     return PchipInterpolator(x, y).c[::-1].T.ravel()
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def translational_inflow_drop(p, omega, v_inplane):
     """v_h - v_i (m/s): how far edgewise airspeed `v_inplane` lowers the induced velocity (Glauert)."""
     vh = hover_induced(p, omega)
@@ -178,7 +180,7 @@ def translational_inflow_drop(p, omega, v_inplane):
     return vh - math.sqrt(vi2)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def ground_effect(p, height):
     """Cheeseman-Bennett thrust ratio at hub height `height` (m) above the surface (1 if none below)."""
     if height <= 0.0:
@@ -188,14 +190,14 @@ def ground_effect(p, height):
     return 1.0 / (1.0 - k * k)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def covered_ground_effect(p, cover, plate_height, floor_height):
     """Thrust ratio with the share `cover` of the disc over a plate `plate_height` below the hub and
     the rest over the floor `floor_height` below it (heights <= 0: no surface)."""
     return cover * ground_effect(p, plate_height) + (1.0 - cover) * ground_effect(p, floor_height)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def thrust(p, omega, climb, x, drop, fluct, ge):
     """Rotor thrust (N, positive up along the rotor axis).
 
@@ -209,7 +211,7 @@ def thrust(p, omega, climb, x, drop, fluct, ge):
     return max(t, 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def induced_velocity(p, t, climb):
     """Axial induced velocity v_i (m/s, down through the disc) of a rotor making thrust t (N) at
     axial climb speed `climb` (m/s, negative in descent): momentum theory in climb and in the
@@ -226,7 +228,7 @@ def induced_velocity(p, t, climb):
     return vh * (1.0 + x * (p[P_VRS] + x * (p[P_VRS + 1] + x * (p[P_VRS + 2] + x * p[P_VRS + 3]))))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def aero_torque(p, omega, t, climb, drop, ge):
     """Aerodynamic drag torque (N m) at speed omega with thrust t (N), axial climb `climb` (m/s),
     edgewise inflow drop (m/s, translational_inflow_drop) and ground-effect ratio ge: the power
@@ -238,14 +240,14 @@ def aero_torque(p, omega, t, climb, drop, ge):
     return t_oge * u / omega + (p[P_KQ] - p[P_KT] * p[P_VH_GAIN]) * omega * omega
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def flapping_angle(p, omega, v_inplane):
     """Thrust-vector tilt a1s (rad) away from the relative wind for in-plane airspeed `v_inplane` (m/s)."""
     tip = max(omega * p[P_RADIUS], 1.0)
     return min(p[P_FLAP_A] * v_inplane / tip, p[P_FLAP_MAX])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def hub_moment_ratio(p, mu):
     """Measured nose-up hub moment / (T R) at advance ratio mu: through the two reported points of
     the measured range, proportional to mu below it (0 at mu = 0), held above it."""
@@ -257,14 +259,14 @@ def hub_moment_ratio(p, mu):
     return p[P_HUB_CM_LO] + (p[P_HUB_CM_HI] - p[P_HUB_CM_LO]) * (mu - lo) / (hi - lo)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def hub_moment(p, t, omega, v_inplane):
     """Nose-up hub moment (N m) into in-plane airspeed `v_inplane` (m/s) at thrust t."""
     mu = v_inplane / max(omega * p[P_RADIUS], 1.0)
     return hub_moment_ratio(p, mu) * t * p[P_RADIUS]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def fluctuation_step(p, omega, a, i, normal, dt):
     """Advance rotor i's unit-variance band-pass fluctuation by dt (aux A_FL_V, A_FL_X -> A_FLUCT).
 

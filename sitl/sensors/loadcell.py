@@ -29,6 +29,7 @@ from numba import njit
 
 from flightstack.types import LoadCellSample
 from sitl.config import Spec, load_config
+from sitl.fastmath import FASTMATH
 from sitl.sensors.clock import N_HEADER, STAMP, SampledSensor, check_rate, open_sample
 
 MAX_ROTORS = 4
@@ -102,7 +103,7 @@ def load_loadcell_params(cell: str = "loadcell_column", adc: str = "nau7802", ov
     return p
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def loadcell_update(state, params, rotor, thrust, f_axial, omega, dt):
     """Advance cell `rotor`'s analog side over one tick of `dt` s (in place).
 
@@ -130,20 +131,20 @@ def loadcell_update(state, params, rotor, thrust, f_axial, omega, dt):
     state[i + R_THRUST] = thrust
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _through_filter(tau, w, amplitude, angle):
     """Steady response of the first-order analog stage to amplitude * sin(angle) at `w` rad/s."""
     wt = w * tau
     return amplitude / math.sqrt(1.0 + wt * wt) * math.sin(angle - math.atan(wt))
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def loadcell_convert(state, params, noise, ring, t_us, out):
     """If a conversion is due at `t_us`, read every cell into `out` (N, tared) and the ring; True then.
 
     Consumes one noise row per conversion. `out` needs state[S_N] elements.
     """
-    row, r = open_sample(state, params[P_RATE], 0, noise, ring, t_us)  # delivered on conversion
+    row, r = open_sample(state, params[P_RATE], 0.0, noise, ring, t_us)  # delivered on conversion
     if r < 0:
         return False
     n = int(state[S_N])

@@ -114,8 +114,11 @@ def _check(vehicle: str) -> np.ndarray:
     compiled = trace(vehicle)
     python = _python_trace(vehicle)
     assert np.all(np.isfinite(compiled)) and np.ptp(compiled[:, 0]) > 0.05  # it flew: throttle moved
-    # same arithmetic; only libm's last bit in a transcendental may differ between the two paths
-    np.testing.assert_allclose(compiled, python, rtol=1e-12, atol=1e-14)
+    # the same operations; the compiled world tick may fuse multiply-adds and multiply by
+    # reciprocals (sitl/fastmath.py), so the paths part at rounding level (2.1e-12 relative at
+    # most in these flights; 50x below the tolerance); the rotors' gyroscopic term flipped in one
+    # path alone is off by 30x
+    np.testing.assert_allclose(compiled, python, rtol=1e-10, atol=1e-12)
     return compiled
 
 

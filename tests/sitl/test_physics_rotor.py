@@ -42,7 +42,7 @@ def rotor_at(speed, overrides=None, seed=7):
 
 
 def thrust(plant):
-    plant_outputs(plant.x, plant.throttle, plant.p, plant.g, plant.a, plant.b, False)
+    plant_outputs(plant.x, plant.throttle, plant.p, plant.g, plant.a, plant.b, 0.0)
     return plant.a[0, L.A_THRUST]
 
 

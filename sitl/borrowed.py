@@ -1,0 +1,41 @@
+"""`borrowed(a)`: a view of array `a` without NRT ownership, for the arrays a bundle holds.
+
+numba reference-counts every array it holds with atomic instructions (docs/architecture.md "Keeping
+the compiled path cheap"): each field read from the world kernel and each array argument of a
+branching callee costs an atomic increment and decrement, ~170 a world tick. A view whose meminfo
+pointer is NULL is skipped by numba's NRT_incref/NRT_decref (their null check), so the kernel holds
+its arrays as such views and the tick pays none of those atomics. The view keeps the array's
+`parent` (the numpy object), so boxing it back to Python gives that numpy array itself.
+
+Ownership stays with Python: World keeps the numpy arrays (World.kernel_arrays, and the kernel's
+proxy holds them too), which outlive every compiled call that reads the kernel. With
+NUMBA_DISABLE_JIT the function is the identity.
+"""
+
+from __future__ import annotations
+
+from numba import types
+from numba.extending import intrinsic, overload
+
+
+def borrowed(a):
+    """`a` itself (the readable path); compiled: the same array without a reference count."""
+    return a
+
+
+@intrinsic
+def _borrowed(typingctx, arr):
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        view = context.make_array(sig.args[0])(context, builder, value=args[0])
+        view.meminfo = context.get_constant_null(types.MemInfoPointer(types.voidptr))
+        return view._getvalue()
+
+    return arr(arr), codegen
+
+
+@overload(borrowed)
+def _borrowed_overload(a):
+    return lambda a: _borrowed(a)
