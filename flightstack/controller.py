@@ -24,6 +24,9 @@
     fc.loadcell_verdicts()                   # per rotor (fault code, detection time us) of the
                                              # load-cell detector (flightstack/health/loadcell.py):
                                              # a verdict bypasses the rotor until FLT_CLEAR=1, disarmed
+    fc.loadcell_codes()                      # per rotor its fault code alone (read every frame)
+    fc.thrust_sum() -> float                 # N: the rotors' thrust as the cells measure it (a
+                                             # bypassed rotor's target instead)
     fc.outer_step(t_us) -> ThrustTargets     # 100 Hz: the thrust-sum check, position -> attitude -> mixer
     fc.thrust_step(t_us) -> MotorCommands    # 500 Hz: freshness, the FC rate loop / INDI, the thrust
                                              # (or rotor-speed / power) loops
@@ -173,10 +176,12 @@ class FlightController:
         self.params = params
         self.n_rotors = n = N_ROTORS[vehicle]
         self._tfb_state = tl.new_state(n)
+        self._meas = self._tfb_state["meas"]  # a view (thrust_sum, every frame)
         self._tfb_params = np.zeros(tl.N_PARAM)
         self._enabled = np.ones(n)
         self._healthy = [True] * n
         self._det = lc_health.new_detector(n)
+        self._det_fault = self._det["fault"]  # a view: read every frame (loadcell_codes)
         self._lc_q = np.zeros(lc_health.N_Q)
         self._sum = thrust_sum.new_detector()
         self._sum_q = np.zeros(thrust_sum.N_VQ)
@@ -393,6 +398,19 @@ class FlightController:
         """Per rotor (fault code, detection time us) of the load-cell detector (flightstack.health.loadcell)."""
         d = self._det
         return tuple((int(c), int(t)) for c, t in zip(d["fault"].tolist(), d["t_fault"].tolist()))
+
+    def loadcell_codes(self) -> tuple[int, ...]:
+        """Per rotor the detector's fault code (loadcell_verdicts without the times: the commander and
+        the SITL read it every frame, the times only when a code changed)."""
+        return tuple(map(int, self._det_fault.tolist()))
+
+    def thrust_sum(self) -> float:
+        """N: the rotors' thrust as the load cells measure it; a bypassed rotor's cell is not trusted,
+        its target (which the bypass makes) counts instead (the commander's lift mass and touchdown)."""
+        total = 0.0
+        for m, t, on in zip(self._meas.tolist(), self._targets.tolist(), self._enabled.tolist()):
+            total += m if on == 1.0 else t
+        return total
 
     # -- state -----------------------------------------------------------------------------------
     @property

@@ -200,7 +200,7 @@ class Sitl:
         self.fault_knobs = FaultKnobs(world, params, self.endpoint) if hasattr(world, "faults") else None
         self.commander.health.link.signing = signing_key is not None
         self._adc_ok = (True,) * fc.n_rotors
-        self._loadcells_seen: tuple | None = None  # (ADC flags, verdicts) the last frame acted on
+        self._loadcells_seen: tuple | None = None  # (ADC flags, fault codes) the last frame acted on
         cells = getattr(world, "loadcells", None)  # the protocol tests' kinematic fake has none
         self._loadcell_flags = cells.poll_health if cells is not None else None
         self.log = self._open_log(stem, world.t_us, vehicle, origin) if stem else None
@@ -293,14 +293,14 @@ class Sitl:
         flags = self._new_loadcell_flags()
         if flags is None:
             return
-        verdicts = self.fc.loadcell_verdicts()
+        codes = self.fc.loadcell_codes()
         # the commander's loadcells_ok changes only here: with the same flags and verdicts as last
         # frame, every rotor already is as they say
-        seen = (flags, verdicts)
+        seen = (flags, codes)
         if seen == self._loadcells_seen:
             return
         self._loadcells_seen = seen
-        for rotor, (flag, (code, _), was) in enumerate(zip(flags, verdicts, self.commander.loadcells_ok)):
+        for rotor, (flag, code, was) in enumerate(zip(flags, codes, self.commander.loadcells_ok)):
             now = flag and code == 0
             if now != was:
                 self.commander.set_loadcell_health(rotor, now)

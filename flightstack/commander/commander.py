@@ -367,7 +367,7 @@ class Commander:
             st, a = self._state(), min(1.0, dt / TRIM_TAU_S)
             self._trim = (self._trim[0] + a * (st.roll - self._trim[0]), self._trim[1] + a * (st.pitch - self._trim[1]))
             if not self.landed:  # on the floor the cells do not weigh it
-                m = lift_mass(self._thrust_sum(), self._specific_force())
+                m = lift_mass(self.fc.thrust_sum(), self._specific_force())
                 if m > 0.0:
                     self._mass += a * (m - self._mass)
         if self._carrot is None:
@@ -472,15 +472,6 @@ class Commander:
         if t_us - self._ground_since >= float(p["CMD_DISARM_DLY"]) * 1e6:
             self._disarm("Landed (no position source): disarming")
 
-    def _thrust_sum(self) -> float:
-        """N: the rotors' thrust as the load cells measure it (a bypassed rotor's cell is not
-        trusted: its target, which the bypass makes, instead)."""
-        s = self.fc.signals
-        total = 0.0
-        for m, t, on in zip(s.thrust_meas, s.thrust_target, s.tfb_on):
-            total += m if on else t
-        return total
-
     def _specific_force(self) -> float:
         x, y, z = self.fc.specific_force
         return math.sqrt(x * x + y * y + z * z)
@@ -489,7 +480,7 @@ class Commander:
         """The floor has carried GROUND_SHARE of the load for TOUCHDOWN_US (latched once true)."""
         if self._ground_since is not None:
             return True
-        share = ground_share(self._thrust_sum(), self._specific_force(), self._mass)
+        share = ground_share(self.fc.thrust_sum(), self._specific_force(), self._mass)
         if share < GROUND_SHARE:
             self._contact_since = None
             return False
@@ -652,8 +643,10 @@ class Commander:
     def _check_failsafes(self, t_us: int) -> None:
         in_flight = self.vehicle not in RIG_VEHICLES and not self.on_ground()
         events = self.failsafes.check(t_us, in_flight, self.mode is not Mode.STABILIZE)
-        events += self.health.step(t_us, self.fc.loadcell_verdicts(), self._state().position, self.home, in_flight,
-                                   self._landing_now())
+        # the verdicts' times are read only when a code differs from those announced (rarely)
+        codes = self.fc.loadcell_codes()
+        verdicts = self.fc.loadcell_verdicts() if list(codes) != self.health.lc_faults else ()
+        events += self.health.step(t_us, verdicts, self._state().position, self.home, in_flight, self._landing_now())
         for severity, text, mode in events:
             self._say(severity, text)
             if mode is not None:

@@ -92,7 +92,7 @@ class VehicleHealth:
     def step(self, t_us: int, lc_verdicts: Sequence[tuple[int, int]], position: Vec3, home: Vec3,
              in_flight: bool, landing: bool = False) -> list[Event]:
         """Events for this frame. lc_verdicts: per rotor (code, detection time us) of the load-cell
-        detector; position/home NED m; in_flight: armed and off the ground (a quad); landing: a
+        detector, or () when no code differs from `lc_faults` (those announced: nothing to check); position/home NED m; in_flight: armed and off the ground (a quad); landing: a
         landing is under way (the ALT_MIN fence is off then, as ArduCopter's auto-disable)."""
         self.avoiding = False  # until a velocity command is capped this frame
         events = self._loadcells(t_us, lc_verdicts)

@@ -236,8 +236,8 @@ class LoadCells(SampledSensor):
     def poll_health(self, now_us: int) -> tuple[bool, ...] | None:
         """`poll` for a reader that needs only the newest sample's `healthy` (None: no new sample):
         the same rows consumed, without building a sample per row."""
-        rows = self.poll_rows(now_us)
-        return tuple(v != 0.0 for v in rows[-1][RING_HEALTHY : RING_HEALTHY + self.n].tolist()) if rows else None
+        row = self.delivery.poll_last(now_us)
+        return None if row is None else tuple([v != 0.0 for v in row[RING_HEALTHY : RING_HEALTHY + self.n].tolist()])
 
     def _sample(self, row: np.ndarray) -> LoadCellSample:
         n = self.n

@@ -53,6 +53,13 @@ class FakeFC:
     def loadcell_verdicts(self) -> tuple:
         return ((0, 0),) * self.n_rotors  # no load-cell detector on a kinematic point
 
+    def loadcell_codes(self) -> tuple:
+        return (0,) * self.n_rotors
+
+    def thrust_sum(self) -> float:
+        s = self.signals
+        return sum(m if on else t for m, t, on in zip(s.thrust_meas, s.thrust_target, s.tfb_on))
+
     failed_motor = None  # nor a dead-motor check
     specific_force = (0.0, 0.0, 0.0)  # nor an IMU (the commander learns no lift mass from it)
 
