@@ -8,17 +8,26 @@ rotor's state, so the 500 Hz path never calls into Python.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numba import njit
 from scipy import signal
 
 
 def design(order: int, cutoff_hz: float, fs_hz: float) -> np.ndarray:
-    """SOS coefficients (n_sections x 6) of a digital Butterworth low-pass."""
+    """SOS coefficients (n_sections x 6) of a digital Butterworth low-pass (a fresh array)."""
     if order < 1:
         raise ValueError(f"filter order {order} must be >= 1")
     if not (0.0 < cutoff_hz < fs_hz / 2):
         raise ValueError(f"cut-off {cutoff_hz} Hz must lie in (0, {fs_hz / 2}) Hz (Nyquist)")
+    return _design(order, cutoff_hz, fs_hz).copy()
+
+
+@lru_cache(maxsize=32)
+def _design(order: int, cutoff_hz: float, fs_hz: float) -> np.ndarray:
+    # every controller derives its parameters several times a flight, a sweep builds one a flight:
+    # scipy's design (~3 ms) once per distinct filter
     return np.ascontiguousarray(signal.butter(order, cutoff_hz, btype="low", fs=fs_hz, output="sos"))
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Mapping
@@ -59,6 +60,18 @@ def _resolve(name: str | Path) -> tuple[str, str]:
         raise ConfigError(f"{p}: no such parameter file") from None
 
 
+@lru_cache(maxsize=64)
+def _leaves(where: str, text: str) -> dict[str, Mapping]:
+    """The file's leaves by dotted key, parsed once per distinct text (a sweep builds a world per
+    flight from the same ~16 files: their TOML parse was ~2/3 of a world's construction)."""
+    try:
+        return _flatten(tomllib.loads(text))
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{where}: not valid TOML: {e}") from None
+    except ConfigError as e:
+        raise ConfigError(f"{where}: {e}") from None
+
+
 def load_config(
     name: str | Path, schema: Mapping[str, Spec], overrides: Mapping[str, object] | None = None
 ) -> dict[str, float | np.ndarray]:
@@ -68,12 +81,7 @@ def load_config(
     an overridden value is validated like one in the file; overriding an unknown key is an error.
     """
     where, text = _resolve(name)
-    try:
-        leaves = _flatten(tomllib.loads(text))
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{where}: not valid TOML: {e}") from None
-    except ConfigError as e:
-        raise ConfigError(f"{where}: {e}") from None
+    leaves = dict(_leaves(where, text))  # the leaves themselves are never changed: an override replaces one
     unknown = sorted(set(leaves) - set(schema))
     if unknown:
         raise ConfigError(f"{where}: unknown key {unknown[0]!r}")

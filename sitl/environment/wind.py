@@ -14,6 +14,7 @@ u along the mean wind, v to its right, w down.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -58,8 +59,10 @@ def dryden_scales(altitude_m: float, sigma_u: float) -> tuple[float, float, floa
     return h / k**1.2 * FT, h * FT, sigma_u, sigma_u * k**0.4
 
 
+@lru_cache(maxsize=64)
 def _second_order(t: float, sigma: float, dt: float) -> np.ndarray:
-    """[A_d (4), chol(Q_d) (3), C (2)] of (1 + sqrt3 T s)/(1 + T s)^2 scaled to RMS `sigma`."""
+    """[A_d (4), chol(Q_d) (3), C (2)] of (1 + sqrt3 T s)/(1 + T s)^2 scaled to RMS `sigma`
+    (read-only: kept per (t, sigma, dt), as a sweep builds a world per flight and expm costs ~10 ms)."""
     a = np.array([[0.0, 1.0], [-1.0 / t**2, -2.0 / t]])
     b = np.array([[0.0], [1.0 / t**2]])
     # Van Loan: expm([[-A, B B^T], [0, A^T]] dt) holds A_d^T and A_d^-1 Q_d in its blocks
@@ -71,7 +74,9 @@ def _second_order(t: float, sigma: float, dt: float) -> np.ndarray:
     c = np.array([1.0, math.sqrt(3.0) * t])
     c *= sigma / math.sqrt(float(c @ p @ c))
     lo = cholesky(qd, lower=True)
-    return np.concatenate([ad.ravel(), [lo[0, 0], lo[1, 0], lo[1, 1]], c])
+    out = np.concatenate([ad.ravel(), [lo[0, 0], lo[1, 0], lo[1, 1]], c])
+    out.setflags(write=False)
+    return out
 
 
 def dryden_coefficients(speed, direction_deg, turbulence, altitude_m, min_airspeed, dt) -> np.ndarray:

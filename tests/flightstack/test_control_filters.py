@@ -36,3 +36,11 @@ def test_steady_state_start_has_no_transient():
 def test_bad_design_is_refused(order, cutoff):
     with pytest.raises(ValueError):
         butterworth.design(order, cutoff, 320.0)
+
+
+def test_a_design_is_a_fresh_array_each_time():
+    """design() keeps scipy's result per (order, cut-off, rate): a caller changing its copy changes no later design."""
+    a = butterworth.design(2, 2.0, 500.0)
+    a[0, 0] = 99.0
+    b = butterworth.design(2, 2.0, 500.0)
+    np.testing.assert_array_equal(b, signal.butter(2, 2.0, btype="low", fs=500.0, output="sos"))

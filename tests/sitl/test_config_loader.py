@@ -59,3 +59,17 @@ def test_missing_file_and_unknown_shipped_name(tmp_path):
         load_config(tmp_path / "absent.toml", SCHEMA)
     with pytest.raises(ConfigError, match="no shipped parameter file"):
         load_config("no_such_vehicle", SCHEMA)
+
+
+def test_a_parsed_file_is_reused_but_each_load_is_its_own(tmp_path):
+    """The parse is kept per file text (a sweep builds a world per flight): an override, or a
+    caller changing its array, reaches no later load; a changed file is read anew."""
+    p = _write(tmp_path, GOOD)
+    first = load_config(p, SCHEMA, {"body.mass": 0.7, "body.arm": [0.3, 0.3, 0.3]})
+    assert first["body.mass"] == 0.7
+    first["body.arm"][0] = 9.0
+    again = load_config(p, SCHEMA)
+    assert again["body.mass"] == 0.55
+    np.testing.assert_array_equal(again["body.arm"], [0.1, 0.1, 0.2])
+    p.write_text(GOOD.replace("0.55", "0.6"))
+    assert load_config(p, SCHEMA)["body.mass"] == 0.6
