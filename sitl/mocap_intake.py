@@ -73,12 +73,14 @@ class GatedIntake:
             row = ring[int(reads[READ_MOCAP]) % ring.shape[0]].tolist()
             reads[READ_MOCAP] += 1
             self.on_mocap(MocapSample(int(row[STAMP]), tuple(row[RING_POS : RING_POS + 3]), tuple(row[RING_Q : RING_Q + 4])))
-        ring = self.power_ring
-        for j in range(power_from, int(reads[READ_POWER])):
-            row = ring[j % ring.shape[0]].tolist()
-            s = PowerSample(int(row[STAMP]), row[RING_V], row[RING_I])
-            self.builder.power = s
-            self.health.on_power(s)
+        power_to = int(reads[READ_POWER])
+        if power_to > power_from:
+            ring, on_power = self.power_ring, self.health.on_power
+            for j in range(power_from, power_to):
+                row = ring[j % ring.shape[0]].tolist()
+                s = PowerSample(int(row[STAMP]), row[RING_V], row[RING_I])
+                on_power(s)
+            self.builder.power = s  # telemetry reads the newest
         return True
 
     def _load(self) -> None:
@@ -96,11 +98,11 @@ class GatedIntake:
         """What feed_mocap sets for n accepted frames, the last of them in g."""
         v = self.g.tolist()
         t = int(v[G_LAST_T])
-        q = v[G_Q : G_Q + 4]
-        norm = math.sqrt(sum(x * x for x in q))  # MocapInput.take's normalisation, to the bit
+        qw, qx, qy, qz = v[G_Q : G_Q + 4]
+        norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # MocapInput.take's normalisation, to the bit
         self.input.last_t_us[SENDER] = t
         gate = self.gate
-        gate._prev_pose = (tuple(v[G_POS : G_POS + 3]), tuple(x / norm for x in q))
+        gate._prev_pose = (tuple(v[G_POS : G_POS + 3]), (qw / norm, qx / norm, qy / norm, qz / norm))
         gate._repeats = 0
         gate._run_start_us = gate._run_last = None
         gate.counts[gate_rules.ACCEPT] += n

@@ -50,6 +50,10 @@ def shape(c: Carrot, dt: float, lim: Limits, goal: Vec3 | None = None, velocity:
     if dt <= 0.0:
         return c
     p, v = c.position, c.velocity
+    if velocity is None and p == goal and v == ZERO:
+        # at rest on the goal (a hover, most frames): what the step below gives there, to the bit
+        # (the goal itself, positive zeros), without its ~3 us
+        return Carrot((goal[0], goal[1], goal[2]), ZERO, ZERO)
     if velocity is not None:
         vx, vy = _cap_xy(velocity[0], velocity[1], lim.speed_xy)
         vz = min(max(velocity[2], -lim.speed_up), lim.speed_dn)

@@ -66,6 +66,21 @@ def test_carrot_accelerates_cruises_at_the_limits_and_stops_on_the_goal_without_
     assert max(abs(b.velocity[2] - a.velocity[2]) / 0.01 for a, b in zip(path, path[1:])) <= 1.0 + 1e-9
 
 
+@pytest.mark.parametrize("position,velocity,goal", [
+    ((3.0, 4.0, -1.0), (0.0, 0.0, 0.0), (3.0, 4.0, -1.0)),
+    ((0.0, 0.0, -0.5), (-0.0, 0.0, -0.0), (-0.0, 0.0, -0.5)),  # signed zeros: the goal's and positive speeds out
+    ((1e-300, -2.5, 0.0), (0.0, -0.0, 0.0), (1e-300, -2.5, -0.0)),
+])
+def test_a_carrot_at_rest_on_its_goal_steps_exactly_as_the_full_step(position, velocity, goal):
+    """shape's shortcut at rest on the goal (every hover frame) against the full step (forced by the
+    goal as a list, which no tuple equals): the same numbers to the bit, signed zeros included."""
+    c = Carrot(position, velocity, (0.5, -0.0, 2.0))
+    short, full = shape(c, 0.01, LIM, goal=goal), shape(c, 0.01, LIM, goal=list(goal))
+    assert repr((short.position, short.velocity, short.accel)) == repr((full.position, full.velocity, full.accel))
+    moving = Carrot(position, (0.0, 1e-12, 0.0))  # not at rest: the full step
+    assert shape(moving, 0.01, LIM, goal=goal).accel[1] == pytest.approx(-1e-10)
+
+
 def test_lead_gives_the_pid_loop_the_paths_acceleration():
     """A double integrator under the position loop's PID law follows the shaped path with the
     lead (no overshoot), and overshoots without it: the reason the lead exists."""
