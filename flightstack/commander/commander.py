@@ -27,7 +27,7 @@ from flightstack.commander.failsafe import Failsafes
 from flightstack.commander.geo import GeoOrigin
 from flightstack.commander.mission import MissionItem
 from flightstack.commander.modes import RIG_VEHICLES, Mode, modes_for
-from flightstack.commander.trajectory import Carrot, Lead, Limits, distance, lead, shape, stopping_point
+from flightstack.commander.trajectory import Carrot, Lead, Limits, distance, lead, same_bits, shape, stopping_point
 from flightstack.control.attitude import wrap_pi
 from flightstack.control.descent import blind_descent_thrust, ground_share, lift_mass
 from flightstack.health.fence import zones_from_items
@@ -78,6 +78,8 @@ class Commander:
         self.setpoint: PositionSetpoint | None = None
         self._t_us = 0
         self._carrot: Carrot | None = None
+        self._memo: list[tuple[Carrot, Carrot]] = []  # the last two (carrot, shape of it) (_shaped) ...
+        self._memo_of: tuple = (None, None, 0.0)  # ... for this goal, limits and dt
         self._lead = Lead()
         self._sticks: stk.Sticks | None = None
         self._sticks_until = 0
@@ -381,7 +383,7 @@ class Commander:
             self.fc.set_attitude_setpoint(AttitudeSetpoint(t_us, 0.0, 0.0, self._yaw, 0.0))
             self._detect_landing(t_us)
             return
-        self._carrot = shape(self._carrot, dt, lim, self._goal, velocity)
+        self._carrot = self._shaped(dt, lim, velocity)
         if self._gains is None:
             p = self._p
             self._gains = ((p["POS_XY_P"], p["POS_XY_P"], p["POS_Z_P"]), (p["POS_XY_I"], p["POS_XY_I"], p["POS_Z_I"]))
@@ -390,6 +392,33 @@ class Commander:
         self.setpoint = PositionSetpoint(t_us, (c[0] + d[0], c[1] + d[1], c[2] + d[2]), self._carrot.velocity, self._yaw)
         self.fc.set_position_setpoint(self.setpoint)
         self._detect_landing(t_us)
+
+    def _shaped(self, dt: float, lim: Limits, velocity: Vec3 | None) -> Carrot:
+        """shape() of the carrot this frame. Held toward a goal the carrot halves the last distance
+        each frame until the steps no longer resolve: it then cycles through one or two carrots (a
+        fixed point or a 2-cycle of shape, never exactly on the goal), every frame of a hover. shape
+        is pure, so for a carrot it has already stepped (the same object, with the same goal, limits
+        and dt) the result is the one it gave then; a result equal bit for bit to a remembered carrot
+        is replaced by that one, so the cycle is recognised by identity."""
+        c, goal = self._carrot, self._goal
+        memo = self._memo
+        if velocity is not None or goal is not self._memo_of[0] or lim is not self._memo_of[1] or dt != self._memo_of[2]:
+            memo.clear()
+            self._memo_of = (goal, lim, dt) if velocity is None else (None, None, 0.0)
+        else:
+            for was, out in memo:
+                if c is was:
+                    return out
+        new = shape(c, dt, lim, goal, velocity)
+        if velocity is None:
+            for was, _ in memo:
+                if same_bits(new, was):
+                    new = was
+                    break
+            memo.append((c, new))
+            if len(memo) > 2:
+                del memo[0]
+        return new
 
     def _idling(self, velocity: Vec3 | None) -> bool:
         """Armed on the floor with nothing above it to fly to: the motors idle (ArduCopter's

@@ -16,6 +16,7 @@ Two pure steps per frame:
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 
 from flightstack.types import Vec3
@@ -50,10 +51,6 @@ def shape(c: Carrot, dt: float, lim: Limits, goal: Vec3 | None = None, velocity:
     if dt <= 0.0:
         return c
     p, v = c.position, c.velocity
-    if velocity is None and p == goal and v == ZERO:
-        # at rest on the goal (a hover, most frames): what the step below gives there, to the bit
-        # (the goal itself, positive zeros), without its ~3 us
-        return Carrot((goal[0], goal[1], goal[2]), ZERO, ZERO)
     if velocity is not None:
         vx, vy = _cap_xy(velocity[0], velocity[1], lim.speed_xy)
         vz = min(max(velocity[2], -lim.speed_up), lim.speed_dn)
@@ -98,6 +95,16 @@ def _no_pass(p: Vec3, np_: Vec3, nv: Vec3, goal: Vec3) -> tuple[Vec3, Vec3]:
     if (goal[2] - p[2]) * (goal[2] - z) <= 0.0:
         z, vz = goal[2], 0.0
     return (x, y, z), (vx, vy, vz)
+
+
+def same_bits(a: Carrot, b: Carrot) -> bool:
+    """a and b hold the same numbers bit for bit (== alone takes -0.0 for 0.0)."""
+    if not (a.position == b.position and a.velocity == b.velocity and a.accel == b.accel):
+        return False
+    return _BITS.pack(*a.position, *a.velocity, *a.accel) == _BITS.pack(*b.position, *b.velocity, *b.accel)
+
+
+_BITS = struct.Struct("9d")
 
 
 def lead(prev: Lead, accel: Vec3, dt: float, kp: Vec3, ki: Vec3) -> Lead:

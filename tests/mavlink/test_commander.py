@@ -11,7 +11,7 @@ from flightstack.commander.commander import CommandRefused, Commander
 from flightstack.commander.geo import GeoOrigin
 from flightstack.commander.modes import Mode
 from flightstack.commander.sticks import sticks_from_pwm
-from flightstack.commander.trajectory import Carrot, Lead, Limits, lead, shape
+from flightstack.commander.trajectory import Carrot, Lead, Limits, lead, same_bits, shape
 from mavlink_fakes import FRAME_US, FakeFC, FakeWorld
 from mavlink_harness import HOME, fake_params
 
@@ -66,19 +66,31 @@ def test_carrot_accelerates_cruises_at_the_limits_and_stops_on_the_goal_without_
     assert max(abs(b.velocity[2] - a.velocity[2]) / 0.01 for a, b in zip(path, path[1:])) <= 1.0 + 1e-9
 
 
-@pytest.mark.parametrize("position,velocity,goal", [
-    ((3.0, 4.0, -1.0), (0.0, 0.0, 0.0), (3.0, 4.0, -1.0)),
-    ((0.0, 0.0, -0.5), (-0.0, 0.0, -0.0), (-0.0, 0.0, -0.5)),  # signed zeros: the goal's and positive speeds out
-    ((1e-300, -2.5, 0.0), (0.0, -0.0, 0.0), (1e-300, -2.5, -0.0)),
-])
-def test_a_carrot_at_rest_on_its_goal_steps_exactly_as_the_full_step(position, velocity, goal):
-    """shape's shortcut at rest on the goal (every hover frame) against the full step (forced by the
-    goal as a list, which no tuple equals): the same numbers to the bit, signed zeros included."""
-    c = Carrot(position, velocity, (0.5, -0.0, 2.0))
-    short, full = shape(c, 0.01, LIM, goal=goal), shape(c, 0.01, LIM, goal=list(goal))
-    assert repr((short.position, short.velocity, short.accel)) == repr((full.position, full.velocity, full.accel))
-    moving = Carrot(position, (0.0, 1e-12, 0.0))  # not at rest: the full step
-    assert shape(moving, 0.01, LIM, goal=goal).accel[1] == pytest.approx(-1e-10)
+def test_a_held_carrot_ends_in_a_short_cycle_of_shape_that_the_commander_recognises():
+    """Toward a goal the carrot halves the last distance each frame until the steps no longer resolve:
+    it then cycles through two carrots (bit for bit), off the goal by less than a step resolves. The
+    commander recognises the cycle and keeps its carrots without calling shape (Commander._shaped);
+    every frame of a take-off and hold its carrot is what shape gives on the last one, to the bit."""
+    path = [Carrot((0.0, 0.0, 0.0))]
+    for _ in range(3000):
+        path.append(shape(path[-1], 0.01, LIM, goal=(3.0, 4.0, -1.0)))
+    a, b = path[-2], path[-1]
+    assert same_bits(shape(b, 0.01, LIM, goal=(3.0, 4.0, -1.0)), a) and not same_bits(a, b)
+    assert b.position != (3.0, 4.0, -1.0) and b.position == pytest.approx((3.0, 4.0, -1.0), abs=1e-12)
+    assert not same_bits(Carrot((0.0, 0.0, 0.0)), Carrot((-0.0, 0.0, 0.0)))  # == alone would say equal
+    r = Rig()
+    r.cmd.set_mode(Mode.GUIDED)
+    r.cmd.arm()
+    r.cmd.takeoff(1.0)
+    calls = 0
+    for _ in range(1000):  # 10 s: the climb, then the hold
+        before, lim = r.cmd._carrot, r.cmd._limits()
+        memo = list(r.cmd._memo)
+        r.run(0.01)
+        if before is not None:
+            assert same_bits(r.cmd._carrot, shape(before, 0.01, lim, r.cmd.goal, None))
+            calls += r.cmd._memo != memo  # shape was called (its result remembered)
+    assert calls < 450, calls  # the hold's frames called none (387 here)
 
 
 def test_lead_gives_the_pid_loop_the_paths_acceleration():
