@@ -19,8 +19,7 @@ import os
 import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from mission.analysis import SUMMARY_MODE_KEYS
 from mission.campaign import version
@@ -28,6 +27,9 @@ from mission.campaign import version
 TABLE = "table.parquet"
 RUNS = "runs"
 MANIFEST = "manifest.json"
+if TYPE_CHECKING:
+    import pandas as pd
+
 POINT_KEYS = ("fraction_thrust_below_classic",)  # figures of the point (both controllers), repeated on each row
 
 
@@ -119,6 +121,8 @@ class Store:
 
     def merge(self, tasks: list[Task]) -> pd.DataFrame:
         """The table of these tasks' finished runs (in task order), written to DIR/table.parquet."""
+        import pandas as pd  # here, not at the top: the sweep's workers import this module and need no pandas (~0.5 s each)
+
         done = self.done()
         records = [r for t in tasks if t.key in done for r in self.read(t)]
         df = pd.DataFrame.from_records(records)
