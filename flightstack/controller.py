@@ -13,6 +13,7 @@
     fc.on_esc(s: EscSample)                  # ESC telemetry (TFB_SOURCE 1, 2; ATT_LAW 2), newest read by it
     fc.state -> VehicleState                 # Kalman position/velocity + IMU attitude (quad);
                                              # IMU attitude, zero position (rigs)
+    fc.pitch_position() -> (pitch, (n, e, d)) # state's pitch and position alone
     fc.specific_force -> (fx, fy, fz)        # m/s^2 FRD, the latest IMU sample's
     fc.armed -> bool; fc.set_armed(on)       # disarmed: throttle 0, every integrator reset
     fc.set_position_setpoint(sp | None)      # quad: position hold / guided; None: attitude set-point governs
@@ -420,6 +421,12 @@ class FlightController:
             return VehicleState(0, (px, py, pz), (vx, vy, vz), 0.0, 0.0, 0.0, _ZERO3)
         rates = tuple(self._of["rates"][0].tolist())
         return VehicleState(int(self._of["imu_t"][0]), (px, py, pz), (vx, vy, vz), *self._of["att"][0].tolist(), rates)
+
+    def pitch_position(self) -> tuple[float, tuple[float, float, float]]:
+        """`state`'s pitch and position alone (a trial's recorder reads them every frame; `state`
+        builds the whole VehicleState)."""
+        (px, _, _), (py, _, _), (pz, _, _) = self._kf.x.tolist()
+        return (self._of["att"][0, 1].item() if self._of["imu"][0] >= 0.5 else 0.0), (px, py, pz)
 
     @property
     def specific_force(self) -> tuple[float, float, float]:

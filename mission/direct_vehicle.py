@@ -53,11 +53,11 @@ class _Recorder:
         self.target: list[tuple] = []
 
     def frame(self, t_us: int, fc, commander) -> None:
-        s = fc.state
+        pitch, position = fc.pitch_position()
         self.t.append(t_us)
-        self.pitch.append(s.pitch)
+        self.pitch.append(pitch)
         if self.flight:
-            self.position.append(s.position)
+            self.position.append(position)
         if t_us % ROTORS_US == 0:
             sig = fc.signals
             self.rotor_t.append(t_us)
