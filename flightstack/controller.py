@@ -14,6 +14,7 @@
     fc.state -> VehicleState                 # Kalman position/velocity + IMU attitude (quad);
                                              # IMU attitude, zero position (rigs)
     fc.pitch_position() -> (pitch, (n, e, d)) # state's pitch and position alone
+    fc.rotor_outputs() -> (thrust, throttle) # signals' thrust_meas and throttle alone
     fc.specific_force -> (fx, fy, fz)        # m/s^2 FRD, the latest IMU sample's
     fc.armed -> bool; fc.set_armed(on)       # disarmed: throttle 0, every integrator reset
     fc.set_position_setpoint(sp | None)      # quad: position hold / guided; None: attitude set-point governs
@@ -421,6 +422,11 @@ class FlightController:
             return VehicleState(0, (px, py, pz), (vx, vy, vz), 0.0, 0.0, 0.0, _ZERO3)
         rates = tuple(self._of["rates"][0].tolist())
         return VehicleState(int(self._of["imu_t"][0]), (px, py, pz), (vx, vy, vz), *self._of["att"][0].tolist(), rates)
+
+    def rotor_outputs(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """`signals`' measured thrust (N) and throttle per rotor alone (a trial's recorder: telemetry's
+        THR<i> and MOT<i>)."""
+        return tuple(self._meas.tolist()), tuple(self._throttle.tolist())
 
     def pitch_position(self) -> tuple[float, tuple[float, float, float]]:
         """`state`'s pitch and position alone (a trial's recorder reads them every frame; `state`

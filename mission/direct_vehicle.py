@@ -59,10 +59,10 @@ class _Recorder:
         if self.flight:
             self.position.append(position)
         if t_us % ROTORS_US == 0:
-            sig = fc.signals
+            thrust, throttle = fc.rotor_outputs()
             self.rotor_t.append(t_us)
-            self.thrust.append(tuple(sig.thrust_meas))
-            self.command.append(tuple(sig.throttle))
+            self.thrust.append(thrust)
+            self.command.append(throttle)
         if self.flight and t_us % SETPOINT_US == 0 and commander.setpoint is not None:
             self.target_t.append(t_us)
             self.target.append(commander.setpoint.position)

@@ -100,3 +100,29 @@ def test_loadcell_python_path_filters():
     for k in range(3200):
         fc.on_loadcell(LoadCellSample(k * 1_000_000 // 320, (1.0,), (True,)))
     assert fc.signals.thrust_meas[0] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_the_every_frame_reads_are_the_full_ones_parts():
+    """thrust_sum, loadcell_codes, pitch_position and rotor_outputs (read every frame by the commander,
+    the SITL and a trial's recorder) against signals, loadcell_verdicts and state: a bypassed rotor
+    counts with its target, the others with their cells."""
+    fc = hovering_quad()
+    fc.on_imu(ImuSample(20_000, 0.01, -0.03, 0.2, (0.0, 0.0, 0.0), (0.0, 0.0, -G)))
+    fc.set_position_setpoint(PositionSetpoint(0, (0.0, 0.0, -1.0)))
+    fc.set_armed(True)
+    fc.outer_step(20_000)
+    fc.on_loadcell(LoadCellSample(20_000, (1.1, 1.3, 1.7, 1.9), (True,) * 4))
+    fc.thrust_step(22_000)
+    fc.set_loadcell_health(2, False)  # rotor 2 in bypass: its target counts
+    s = fc.signals
+    assert s.tfb_on == (True, True, False, True)
+    parts = [m if on else t for m, t, on in zip(s.thrust_meas, s.thrust_target, s.tfb_on)]
+    assert fc.thrust_sum() == sum(parts) and parts[2] != s.thrust_meas[2]
+    assert fc.rotor_outputs() == (s.thrust_meas, s.throttle)
+    st = fc.state
+    assert fc.pitch_position() == (st.pitch, st.position) and st.pitch == pytest.approx(-0.03, abs=1e-12)
+    assert fc.loadcell_codes() == tuple(code for code, _ in fc.loadcell_verdicts()) == (0, 0, 0, 0)
+    fc.fast.lc_det["fault"][1] = 2.0  # a verdict, as the detector latches it
+    assert fc.loadcell_codes() == (0, 2, 0, 0) == tuple(code for code, _ in fc.loadcell_verdicts())
+    blind = FlightController("quad", make_param_table("quad"))  # before any IMU sample: level
+    assert blind.pitch_position() == (0.0, (0.0, 0.0, 0.0)) == (blind.state.pitch, blind.state.position)
