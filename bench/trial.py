@@ -10,7 +10,9 @@
                                      of bench/closed_loop.py, the sensor intake and the supervisor:
                                      commander, MAVLink input) and the runner around them (the vehicle's load-cell
                                      health and telemetry events, the trial's recorder);
-                                     last line `runner_share=<the runner's fraction>`
+                                     last line `runner_share=<the runner's fraction>` without
+                                     the bench's own clocks (~1 us a call, 8 a frame, ~3 of them
+                                     in the runner's time: taken off both)
 """
 
 from __future__ import annotations
@@ -61,12 +63,13 @@ def direct(runs: int) -> None:
         sitl_step(self)
         inside[3] += time.process_time() - c0
 
-    Lockstep.step_frame, Sitl.step = timed_frame, timed_step
-    lockstep.run_frame, Lockstep._deliver = timed_part("run_frame", run_frame), timed_part("intake", deliver)
     with tempfile.TemporaryDirectory() as out:
         fly_job(Job("hover-over-fan", "thrust", 1, 1, True, out), lambda k: None)  # warm-up: numba cache, imports
-        inside[:] = [0, 0.0, 0.0, 0.0]
-        parts.update(run_frame=0.0, intake=0.0)
+        c0 = time.process_time()  # the same runs without the clocks below: what a run costs
+        fly_job(Job("hover-over-fan", "thrust", runs, 1, True, out), lambda k: None)
+        clean_cpu = time.process_time() - c0
+        Lockstep.step_frame, Sitl.step = timed_frame, timed_step
+        lockstep.run_frame, Lockstep._deliver = timed_part("run_frame", run_frame), timed_part("intake", deliver)
         t0, c0 = time.perf_counter(), time.process_time()
         fly_job(Job("hover-over-fan", "thrust", runs, 1, True, out), lambda k: None)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -87,7 +90,13 @@ def direct(runs: int) -> None:
     clock_us = _process_time_cost() * 1e6
     print(f"  (these figures include the bench's own clock: process_time costs {clock_us:.1f} us a call here, "
           f"8 calls a frame: ~3 counted as the supervisor's, ~3 as the runner's, ~1 each in the closed loop and the intake)")
-    print(f"runner_share={(cpu - loop_cpu) / cpu:.2f}")
+    runner_us = (cpu - loop_cpu) / frames * 1e6 - 3 * clock_us
+    frame_us = cpu / frames * 1e6 - 8 * clock_us
+    print(f"without the clocks: {frame_us:.1f} us a frame, {runner_us:.1f} of them the runner's (the figures above "
+          f"less their calls); the same runs untimed just before: {clean_cpu / frames * 1e6:.1f} us a frame "
+          f"(the host's speed drifts between the two)")
+    print(f"runner_share (clocks included) {(cpu - loop_cpu) / cpu:.2f}")
+    print(f"runner_share={runner_us / frame_us:.2f}")
 
 
 def _process_time_cost(calls: int = 20_000) -> float:
