@@ -5,7 +5,8 @@ through a Ray cluster of one on this machine (started and stopped here).
     python bench/sweep.py --ray [--seeds N]    the same sweep through Ray
 
 A run is one controller's flight at one point and seed (a row of the table). The time is the whole
-command's wall time, start-up, table and report included, so it is what a user waits. On a shared
+command's wall time, start-up, table and report included, so it is what a user waits (with --ray
+the head's own start, `ray start`, is printed apart: a user with a cluster running does not wait it). On a shared
 machine the wall time says more about the neighbours than about the sweep: with local processes
 the CPU time of the sweep and its workers is printed as well, per run and as the runs a minute two
 free cores would make.
@@ -57,10 +58,13 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3, help="seeds per point (default 3: 2 points x 2 controllers x 3 = 12 runs)")
     ap.add_argument("--ray", action="store_true", help="through a Ray cluster of one started here")
     args = ap.parse_args()
+    head_s = None
     if args.ray:
         from mission.campaign import local_ray
 
+        t0 = time.perf_counter()
         with local_ray.head(num_cpus=WORKERS) as address:
+            head_s = time.perf_counter() - t0
             runs, wall = sweep(args.seeds, address)
         cpu = None  # Ray's workers are no children of this process, and leave with the sweep's job
     else:
@@ -69,6 +73,8 @@ def main() -> None:
         cpu = _children_cpu() - cpu0
     where = "Ray (cluster of one)" if args.ray else "local processes"
     print(f"hover-over-fan sweep, {WORKERS} workers, {where}: {runs} runs in {wall:.1f} s")
+    if head_s is not None:  # a cluster already running skips this; its workers (reused for every task) start with the sweep
+        print(f"the Ray head's start: {head_s:.1f} s; with it {runs / (wall + head_s) * 60:.2f} runs/min")
     if cpu is not None:
         print(f"CPU {cpu:.1f} s, {cpu / runs:.2f} s per run: {runs / cpu * 60 * WORKERS:.0f} runs/min on {WORKERS} free cores")
     print(f"runs_per_min={runs / wall * 60:.2f}")
