@@ -65,9 +65,6 @@ def direct(runs: int) -> None:
 
     with tempfile.TemporaryDirectory() as out:
         fly_job(Job("hover-over-fan", "thrust", 1, 1, True, out), lambda k: None)  # warm-up: numba cache, imports
-        c0 = time.process_time()  # the same runs without the clocks below: what a run costs
-        fly_job(Job("hover-over-fan", "thrust", runs, 1, True, out), lambda k: None)
-        clean_cpu = time.process_time() - c0
         Lockstep.step_frame, Sitl.step = timed_frame, timed_step
         lockstep.run_frame, Lockstep._deliver = timed_part("run_frame", run_frame), timed_part("intake", deliver)
         t0, c0 = time.perf_counter(), time.process_time()
@@ -93,8 +90,7 @@ def direct(runs: int) -> None:
     runner_us = (cpu - loop_cpu) / frames * 1e6 - 3 * clock_us
     frame_us = cpu / frames * 1e6 - 8 * clock_us
     print(f"without the clocks: {frame_us:.1f} us a frame, {runner_us:.1f} of them the runner's (the figures above "
-          f"less their calls); the same runs untimed just before: {clean_cpu / frames * 1e6:.1f} us a frame "
-          f"(the host's speed drifts between the two)")
+          f"less their calls)")
     print(f"runner_share (clocks included) {(cpu - loop_cpu) / cpu:.2f}")
     print(f"runner_share={runner_us / frame_us:.2f}")
 
