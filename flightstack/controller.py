@@ -13,6 +13,8 @@
     fc.on_esc(s: EscSample)                  # ESC telemetry (TFB_SOURCE 1, 2; ATT_LAW 2), newest read by it
     fc.state -> VehicleState                 # Kalman position/velocity + IMU attitude (quad);
                                              # IMU attitude, zero position (rigs)
+    fc.pitch_position() -> (pitch, (n, e, d)) # state's pitch and position alone
+    fc.rotor_outputs() -> (thrust, throttle) # signals' thrust_meas and throttle alone
     fc.specific_force -> (fx, fy, fz)        # m/s^2 FRD, the latest IMU sample's
     fc.armed -> bool; fc.set_armed(on)       # disarmed: throttle 0, every integrator reset
     fc.set_position_setpoint(sp | None)      # quad: position hold / guided; None: attitude set-point governs
@@ -24,6 +26,9 @@
     fc.loadcell_verdicts()                   # per rotor (fault code, detection time us) of the
                                              # load-cell detector (flightstack/health/loadcell.py):
                                              # a verdict bypasses the rotor until FLT_CLEAR=1, disarmed
+    fc.loadcell_codes()                      # per rotor its fault code alone (read every frame)
+    fc.thrust_sum() -> float                 # N: the rotors' thrust as the cells measure it (a
+                                             # bypassed rotor's target instead)
     fc.outer_step(t_us) -> ThrustTargets     # 100 Hz: the thrust-sum check, position -> attitude -> mixer
     fc.thrust_step(t_us) -> MotorCommands    # 500 Hz: freshness, the FC rate loop / INDI, the thrust
                                              # (or rotor-speed / power) loops
@@ -173,10 +178,12 @@ class FlightController:
         self.params = params
         self.n_rotors = n = N_ROTORS[vehicle]
         self._tfb_state = tl.new_state(n)
+        self._meas = self._tfb_state["meas"]  # a view (thrust_sum, every frame)
         self._tfb_params = np.zeros(tl.N_PARAM)
         self._enabled = np.ones(n)
         self._healthy = [True] * n
         self._det = lc_health.new_detector(n)
+        self._det_fault = self._det["fault"]  # a view: read every frame (loadcell_codes)
         self._lc_q = np.zeros(lc_health.N_Q)
         self._sum = thrust_sum.new_detector()
         self._sum_q = np.zeros(thrust_sum.N_VQ)
@@ -394,6 +401,19 @@ class FlightController:
         d = self._det
         return tuple((int(c), int(t)) for c, t in zip(d["fault"].tolist(), d["t_fault"].tolist()))
 
+    def loadcell_codes(self) -> tuple[int, ...]:
+        """Per rotor the detector's fault code (loadcell_verdicts without the times: the commander and
+        the SITL read it every frame, the times only when a code changed)."""
+        return tuple(map(int, self._det_fault.tolist()))
+
+    def thrust_sum(self) -> float:
+        """N: the rotors' thrust as the load cells measure it; a bypassed rotor's cell is not trusted,
+        its target (which the bypass makes) counts instead (the commander's lift mass and touchdown)."""
+        total = 0.0
+        for m, t, on in zip(self._meas.tolist(), self._targets.tolist(), self._enabled.tolist()):
+            total += m if on == 1.0 else t
+        return total
+
     # -- state -----------------------------------------------------------------------------------
     @property
     def state(self) -> VehicleState:
@@ -402,6 +422,17 @@ class FlightController:
             return VehicleState(0, (px, py, pz), (vx, vy, vz), 0.0, 0.0, 0.0, _ZERO3)
         rates = tuple(self._of["rates"][0].tolist())
         return VehicleState(int(self._of["imu_t"][0]), (px, py, pz), (vx, vy, vz), *self._of["att"][0].tolist(), rates)
+
+    def rotor_outputs(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """`signals`' measured thrust (N) and throttle per rotor alone (a trial's recorder: telemetry's
+        THR<i> and MOT<i>)."""
+        return tuple(self._meas.tolist()), tuple(self._throttle.tolist())
+
+    def pitch_position(self) -> tuple[float, tuple[float, float, float]]:
+        """`state`'s pitch and position alone (a trial's recorder reads them every frame; `state`
+        builds the whole VehicleState)."""
+        (px, _, _), (py, _, _), (pz, _, _) = self._kf.x.tolist()
+        return (self._of["att"][0, 1].item() if self._of["imu"][0] >= 0.5 else 0.0), (px, py, pz)
 
     @property
     def specific_force(self) -> tuple[float, float, float]:

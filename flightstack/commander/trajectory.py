@@ -16,6 +16,7 @@ Two pure steps per frame:
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 
 from flightstack.types import Vec3
@@ -94,6 +95,16 @@ def _no_pass(p: Vec3, np_: Vec3, nv: Vec3, goal: Vec3) -> tuple[Vec3, Vec3]:
     if (goal[2] - p[2]) * (goal[2] - z) <= 0.0:
         z, vz = goal[2], 0.0
     return (x, y, z), (vx, vy, vz)
+
+
+def same_bits(a: Carrot, b: Carrot) -> bool:
+    """a and b hold the same numbers bit for bit (== alone takes -0.0 for 0.0)."""
+    if not (a.position == b.position and a.velocity == b.velocity and a.accel == b.accel):
+        return False
+    return _BITS.pack(*a.position, *a.velocity, *a.accel) == _BITS.pack(*b.position, *b.velocity, *b.accel)
+
+
+_BITS = struct.Struct("9d")
 
 
 def lead(prev: Lead, accel: Vec3, dt: float, kp: Vec3, ki: Vec3) -> Lead:
