@@ -1,4 +1,5 @@
-"""Butterworth load-cell filter: the compiled SOS step against scipy, and its design."""
+"""Butterworth load-cell filter: the compiled SOS step against scipy, and its design (numpy, no
+scipy.signal at run time) against scipy.signal.butter and sosfilt_zi."""
 
 from __future__ import annotations
 
@@ -7,6 +8,31 @@ import pytest
 from scipy import signal
 
 from flightstack.control import butterworth
+
+
+# the settings flown: the thrust loop's 2 Hz on the 320 Hz load cells (TFB_FILT_*), the FC cascade's
+# gyro and D-term filters and INDI's at 500 Hz (FC_GYR_HZ, FC_DTERM_HZ, INDI_FILT_HZ), all order 2
+FLOWN = [(2, 2.0, 320.0), (2, 40.0, 500.0), (2, 30.0, 500.0), (2, 20.0, 500.0)]
+
+
+@pytest.mark.parametrize("order", range(1, 9))  # TFB_FILT_ORD's range
+@pytest.mark.parametrize("fs", [320.0, 500.0])
+def test_design_is_scipys_butter_and_sosfilt_zi(order, fs):
+    for cutoff in [*np.geomspace(0.1, 0.49 * fs, 25), 0.25 * fs]:
+        sos = butterworth.design(order, cutoff, fs)
+        ref = signal.butter(order, cutoff, btype="low", fs=fs, output="sos")
+        assert sos.shape == ref.shape, (order, cutoff)
+        np.testing.assert_allclose(sos, ref, rtol=0, atol=1e-12, err_msg=f"order {order}, {cutoff} Hz")
+        np.testing.assert_allclose(butterworth.steady_state(sos, 0.7), signal.sosfilt_zi(ref) * 0.7,
+                                   rtol=0, atol=1e-12, err_msg=f"order {order}, {cutoff} Hz")
+
+
+@pytest.mark.parametrize("order, cutoff, fs", FLOWN)
+def test_flown_designs_are_scipys_bit_for_bit(order, cutoff, fs):
+    # bit for bit, so a trial's filtered thrust and summary.json are the same as with scipy's design
+    ref = signal.butter(order, cutoff, btype="low", fs=fs, output="sos")
+    assert np.array_equal(butterworth.design(order, cutoff, fs), ref)
+    assert np.array_equal(butterworth.steady_state(ref, 1.3), signal.sosfilt_zi(ref) * 1.3)
 
 
 @pytest.mark.parametrize("order", [1, 2, 4])
