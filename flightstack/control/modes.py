@@ -268,9 +268,9 @@ def _start_filters(ls, lq, rs, base):
     tau = _rotor_torque(lq, rs, base)
     for k in range(3):
         g = ls.gyro_mean[k]
-        bq_hold(lq, LQ_GB, ls.gyro_z, 2 * k, g)
-        bq_hold(lq, LQ_IB, ls.indi_z, 2 * k, g)
-        bq_hold(lq, LQ_IB, ls.tau_z, 2 * k, tau[k])
+        bq_hold(lq, np.int64(LQ_GB), ls.gyro_z, 2 * k, g)
+        bq_hold(lq, np.int64(LQ_IB), ls.indi_z, 2 * k, g)
+        bq_hold(lq, np.int64(LQ_IB), ls.tau_z, 2 * k, tau[k])
         ls.gyro_f[k] = ls.gyro_f_prev[k] = ls.indi_f[k] = ls.indi_f_prev[k] = g
         ls.tau_f[k] = tau[k]
         ls.d_term[k] = 0.0
@@ -328,9 +328,9 @@ def modes_fast(ls, lq, rs, esc, o, oq, targets, base, throttle, dt):
     out = [0.0, 0.0, 0.0]
     for k in range(3):
         if fresh:
-            ls.gyro_f[k] = bq_step(lq, LQ_GB, ls.gyro_z, 2 * k, ls.gyro_mean[k])
-            ls.indi_f[k] = bq_step(lq, LQ_IB, ls.indi_z, 2 * k, ls.gyro_mean[k])
-        ls.tau_f[k] = bq_step(lq, LQ_IB, ls.tau_z, 2 * k, tau_m[k])
+            ls.gyro_f[k] = bq_step(lq, np.int64(LQ_GB), ls.gyro_z, 2 * k, ls.gyro_mean[k])
+            ls.indi_f[k] = bq_step(lq, np.int64(LQ_IB), ls.indi_z, 2 * k, ls.gyro_mean[k])
+        ls.tau_f[k] = bq_step(lq, np.int64(LQ_IB), ls.tau_z, 2 * k, tau_m[k])
         d = (ls.gyro_f[k] - ls.gyro_f_prev[k]) / dt
         ls.d_term[k] += lq[LQ_DA] * (d - ls.d_term[k])
         alpha = (ls.indi_f[k] - ls.indi_f_prev[k]) / dt

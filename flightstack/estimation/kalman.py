@@ -148,7 +148,8 @@ def update_axis(xh, P, k, z, pos_var):
 
 @njit(cache=True)
 def _advance_horizon(P, clock, t_us, a, acc_var, bias_var):
-    """Predict the horizon (state and covariance) to t_us with the acceleration a (3)."""
+    """Predict the horizon (state and covariance) to t_us with the acceleration a (3 scalars: a
+    buffer row's slice and the record's field would be two types, two compiles)."""
     dt = (t_us - clock.th) * 1e-6
     if dt <= 0.0:
         return
@@ -162,7 +163,7 @@ def _advance_horizon(P, clock, t_us, a, acc_var, bias_var):
 def _fold_oldest(P, clock, acc_var, bias_var):
     """Move the oldest buffered sample into the horizon."""
     r = int(clock.head)
-    _advance_horizon(P, clock, clock.buf[r, 0], clock.buf[r, 1:4], acc_var, bias_var)
+    _advance_horizon(P, clock, clock.buf[r, 0], (clock.buf[r, 1], clock.buf[r, 2], clock.buf[r, 3]), acc_var, bias_var)
     clock.head = (clock.head + 1) % N_BUF
     clock.n -= 1
 
@@ -204,9 +205,9 @@ def fuse_at(x, P, clock, position, t_us, pos_var, acc_var, bias_var):
         _fold_oldest(P, clock, acc_var, bias_var)
     if clock.n > 0:  # the next sample spans t_us: its acceleration up to t_us
         r = int(clock.head)
-        _advance_horizon(P, clock, t_us, clock.buf[r, 1:4], acc_var, bias_var)
+        _advance_horizon(P, clock, t_us, (clock.buf[r, 1], clock.buf[r, 2], clock.buf[r, 3]), acc_var, bias_var)
     else:  # newer than every sample: the newest acceleration held, the clock moves on to t_us
-        _advance_horizon(P, clock, t_us, clock.alast, acc_var, bias_var)
+        _advance_horizon(P, clock, t_us, (clock.alast[0], clock.alast[1], clock.alast[2]), acc_var, bias_var)
         clock.t = max(clock.t, t_us)
     xh = clock.xh
     for k in range(3):
