@@ -322,6 +322,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _sweep(root: Path, figures: Path | None, max_kb: float) -> int:
+    from mission.campaign import extra
+
+    if why := extra.missing():
+        print(f"error: {why}", file=sys.stderr)
+        return 1
     import pandas as pd
 
     from mission.campaign import spec

@@ -184,3 +184,38 @@ def test_a_port_that_cannot_be_listened_on_is_bad_input_a_refused_peer_a_failure
         _one_line_error(sitl, 2, "--mavlink", "in use")
         _one_line_error(_run("fly", str(MISSION), "--connect", f"tcp:127.0.0.1:{refused}", "--tlog",
                              str(tmp_path / "b.tlog")), 1, "--connect", "refused")
+
+
+# -- the sweep extra (pyproject.toml: pandas and pyarrow for `flightstack sweep` alone) ----------
+
+def test_the_main_job_imports_nothing_of_the_sweep_extra():
+    # what `flightstack trial` and its vehicles import: a plain `pip install .` without the extra suffices
+    code = ("import sys, mission.trial_cmd, mission.trial, mission.plots, mission.report, mission.comparison, "
+            "sitl.process, sitl.cli; from mission.campaign import extra; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in extra.MODULES))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
+
+
+def test_the_test_and_cluster_extras_hold_the_sweep_extra():
+    from mission.campaign import extra
+
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    names = {r.split(">")[0].split("=")[0].split("[")[0] for r in extras["sweep"]}
+    assert names == set(extra.MODULES)
+    assert set(extras["sweep"]) <= set(extras["test"]) and set(extras["sweep"]) <= set(extras["cluster"])
+
+
+@pytest.mark.parametrize("gone", ["pandas", "pyarrow"])
+def test_a_sweep_without_its_extra_names_the_extra_and_changes_nothing(gone, monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, gone, None)  # importlib.util.find_spec then finds nothing
+    spec = ROOT / "docs" / "sweeps" / "hover-fan-strength.toml"
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--quiet"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and gone in err[0] and "flightstack[sweep]" in err[0], err
+    assert not (tmp_path / "out").exists()
+    from mission import comparison
+
+    assert comparison.main([str(tmp_path), "--sweep"]) == 1
+    assert "flightstack[sweep]" in capsys.readouterr().err

@@ -29,6 +29,11 @@ def _interrupt(signum, frame) -> None:
 
 
 def run(args) -> int:
+    from mission.campaign import extra
+
+    if why := extra.missing():  # before anything is compiled, read or written
+        print(f"error: {why}", file=sys.stderr)
+        return 1
     from mission import precompile
     from mission.campaign import report, runner, spec, version
     from mission.campaign.table import Store
