@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import socket
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 from typing import Callable
@@ -152,18 +151,17 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, worl
     port = gs.conn.port.getsockname()[1]
     stderr = tempfile.TemporaryFile()
     chain = _mocap_chain() if mocap == "natnet" else None
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "flightstack", "sitl", "--vehicle", protocol.vehicle, "--seed", str(seed),
-         "--speed", str(speed), "--mavlink", f"udpout:127.0.0.1:{port}", "--log-dir", log_dir,
-         *world.cli(), *(["--lock-level"] if protocol.lock_level else []), *(chain[0] if chain else ())],
-        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr,
-    )
+    cmd, env = child.flightstack(
+        "sitl", "--vehicle", protocol.vehicle, "--seed", str(seed), "--speed", str(speed),
+        "--mavlink", f"udpout:127.0.0.1:{port}", "--log-dir", log_dir,
+        *world.cli(), *(["--lock-level"] if protocol.lock_level else []), *(chain[0] if chain else ()))
+    proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr)
     bridge = None
     if chain:  # its once-a-second report (rate, latency, drops) beside the vehicle's logs
         Path(log_dir).mkdir(parents=True, exist_ok=True)
         with open(Path(log_dir) / "mocap-bridge.log", "w") as out:
-            bridge = subprocess.Popen([sys.executable, "-m", "flightstack", "mocap-bridge", *chain[1]],
-                                      stdin=subprocess.DEVNULL, stdout=out, stderr=stderr)
+            cmd, env = child.flightstack("mocap-bridge", *chain[1])
+            bridge = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=out, stderr=stderr)
 
     def diagnose() -> str:
         if proc.poll() is None:

@@ -219,3 +219,22 @@ def test_a_sweep_without_its_extra_names_the_extra_and_changes_nothing(gone, mon
 
     assert comparison.main([str(tmp_path), "--sweep"]) == 1
     assert "flightstack[sweep]" in capsys.readouterr().err
+
+
+def test_a_child_flightstack_is_this_one_whatever_the_working_directory(tmp_path):
+    # the quick start runs `flightstack trial` inside the clone: its vehicles (`python -m flightstack
+    # sitl`) must import the package the trial imports (and the numba cache mission.precompile
+    # filled), not a `flightstack` in the working directory
+    from mission import child
+
+    shadow = tmp_path / "flightstack"
+    shadow.mkdir()
+    (shadow / "__init__.py").write_text("")
+    (shadow / "__main__.py").write_text("print('the working directory\\'s flightstack')")
+    cmd, env = child.flightstack("--help")
+    out = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("usage: flightstack") and "working directory" not in out.stdout
+    code = "import mission, sys; print(mission.__file__)"
+    out = subprocess.run([cmd[0], "-P", "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert Path(out.stdout.strip()).resolve() == (Path(child.ROOT) / "mission" / "__init__.py").resolve()
