@@ -7,9 +7,11 @@ same work. Here, before the vehicles start, the cold cache is filled by two proc
 the work: one compiles the world's tick (`World.advance`: physics, environment, sensors), the other
 the controller's compiled path through its typed API (intake, estimator, outer step, thrust loops,
 load-cell checks). Then one of them runs a few frames of the vehicle `flightstack sitl` builds
-(sitl.process.build_sim), which compiles the lockstep frame that joins the two halves (`run_frame`,
-~5 s) from their cache: once, not in each of the trial's two vehicles as they start side by side.
-A warm cache costs one index read.
+(sitl.process.build_sim), which compiles the lockstep frame that joins the two halves (`run_frame`
+and the intake around it, ~11 s of CPU with loading the other half from the cache): once, not in each
+of the trial's two vehicles as they start side by side. A warm cache costs one index read. Measured
+cold (docs/architecture.md "The first run and the trial over MAVLink"): the world's half 33-39 s of
+CPU, the controller's 35-44 s, so the two run side by side for about as long.
 """
 
 from __future__ import annotations
@@ -78,7 +80,7 @@ def ensure(progress: bool = True) -> float:
     t0 = time.perf_counter()
     if progress:
         print("first run on this machine: compiling the simulation and the flight stack (numba, cached for later "
-              "runs) on 2 processes, about half a minute on 2 free cores...", file=sys.stderr, flush=True)
+              "runs) on 2 processes, about 80 s of CPU, 45 s on 2 free cores...", file=sys.stderr, flush=True)
     # spawned, not forked: a fork of this process, whose pool threads already run, can start deadlocked
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
         for f in [pool.submit(_world), pool.submit(_controller)]:

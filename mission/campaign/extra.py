@@ -1,6 +1,6 @@
 """The sweep's own dependencies, pandas and pyarrow for its Parquet table: the `sweep` extra of
-pyproject.toml, not in a plain `pip install .` (the main job never imports them; 255 MB and ~9 s of
-CPU of the install), so a command that needs them says which extra brings them."""
+pyproject.toml, not in a plain `pip install .` (the main job never imports them; 255 MB and ~10 s of
+the install's CPU), so a command that needs them says which extra brings them."""
 
 from __future__ import annotations
 
