@@ -80,7 +80,7 @@ def ensure(progress: bool = True) -> float:
     t0 = time.perf_counter()
     if progress:
         print("first run on this machine: compiling the simulation and the flight stack (numba, cached for later "
-              "runs) on 2 processes, about 80 s of CPU, 45 s on 2 free cores...", file=sys.stderr, flush=True)
+              "runs) on 2 processes, 60-90 s of CPU, about 45 s on 2 free cores...", file=sys.stderr, flush=True)
     # spawned, not forked: a fork of this process, whose pool threads already run, can start deadlocked
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
         for f in [pool.submit(_world), pool.submit(_controller)]:
