@@ -22,6 +22,7 @@ what makes a trial over MAVLink meet exactly the instants of the in-process (`--
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import signal
@@ -140,10 +141,14 @@ class _MocapOverMavlink:
         return self._fc.frame
 
     def compiled_intake(self, world):
-        """The lockstep's compiled equivalent of these methods (sitl/mocap_intake.py), or None where
-        they do more than it can: a log to write (every sample, the tlog's ATT_POS_MOCAP), no feed."""
-        if self._log is not None or self._ep.tlog is not None or not self._feed:
+        """The lockstep's compiled equivalent of these methods (sitl/mocap_intake.py; with logs,
+        sitl/logged_intake.py around it), or None where they do more than it can: no feed (--mocap natnet)."""
+        if not self._feed:
             return None
+        if self._log is not None or self._ep.tlog is not None:
+            from sitl.logged_intake import LoggedIntake
+
+            return LoggedIntake(world, self._ep, self._log)
         from sitl.mocap_intake import GatedIntake
 
         return GatedIntake(world, self._ep, self.on_mocap)
@@ -201,9 +206,8 @@ class Sitl:
         self.commander.health.link.signing = signing_key is not None
         self._adc_ok = (True,) * fc.n_rotors
         self._loadcells_seen: tuple | None = None  # (ADC flags, verdicts) the last frame acted on
-        cells = getattr(world, "loadcells", None)  # the protocol tests' kinematic fake has none
-        self._loadcell_flags = cells.poll_health if cells is not None else None
         self.log = self._open_log(stem, world.t_us, vehicle, origin) if stem else None
+        self._loadcell_rounds = self._loadcell_reader(world)
         self.lockstep = runner(world, _MocapOverMavlink(fc, self.endpoint, self.log, mocap == "internal"),
                                supervisor=self._supervise)
         self.log_paths = [str(stem.with_suffix(s)) for s in (".tlog", ".ulg")] if stem else []
@@ -308,11 +312,24 @@ class Sitl:
                 self.endpoint.say(4 if not flag else 6, f"load cell {rotor} ADC {'healthy' if flag else 'SATURATED'}")
         self._adc_ok = flags
 
+    def _loadcell_reader(self, world):
+        """now_us -> the newest round's ADC flags (None: none since the last call), every round to
+        the log on the way, without a sample per round; None for a world without load cells (the
+        protocol tests' kinematic fake), which `poll_loadcell` serves."""
+        cells = getattr(world, "loadcells", None)
+        if cells is None:
+            return None
+        if self.log is None:
+            return cells.poll_health
+        from sitl.logged_intake import log_loadcell_rounds
+
+        return functools.partial(log_loadcell_rounds, self.log, cells)
+
     def _new_loadcell_flags(self) -> tuple[bool, ...] | None:
         """The newest load-cell round's ADC flags (None: no round since the last frame); every round
         goes to the log. Without a log only the flags are read, not a sample built per round."""
-        if self.log is None and self._loadcell_flags is not None:
-            return self._loadcell_flags(self.world.t_us)
+        if self._loadcell_rounds is not None:
+            return self._loadcell_rounds(self.world.t_us)
         samples = self.world.poll_loadcell()
         if self.log is not None:
             for s in samples:

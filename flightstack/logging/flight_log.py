@@ -5,6 +5,7 @@ our own, every STATUSTEXT as a logged message, all parameters and their changes.
     log.param(name, value)            all parameters, then log.start(), then each change
     log.now_us = t                    the frame being run (samples delivered now are stamped with it)
     log.on_imu(s); log.on_mocap(s); log.on_power(s); log.on_loadcell(s)   each sample as delivered
+    log.imu(...); log.mocap(...); log.power(...); log.loadcell(...)       the same from its values
     log.frame(t_us, state, signals, setpoint, mode, armed, position_valid, pos_var)  once per 10 ms frame
     log.text(t_us, severity, text)    a STATUSTEXT (MAV_SEVERITY = syslog = ULog log level)
     log.flush(); log.close()
@@ -198,25 +199,40 @@ class FlightLog:
 
     # -- samples, as they reach the flight stack ----------------------------------------------------
     def on_imu(self, s: ImuSample) -> None:
-        dt = s.t_us - self._last_imu_us if self._last_imu_us else 0
-        self._last_imu_us = s.t_us
-        self.ulog.write("sensor_combined", s.t_us, (*s.rates, dt, *s.accel, dt))
-        self.ulog.write("vehicle_attitude", self.now_us, (s.t_us, *euler_to_quat(s.roll, s.pitch, s.yaw)))
-        self.ulog.write("vehicle_angular_velocity", self.now_us, (s.t_us, *s.rates))
+        self.imu(s.t_us, s.roll, s.pitch, s.yaw, s.rates, s.accel)
+
+    def imu(self, t_us: int, roll: float, pitch: float, yaw: float, rates, accel) -> None:
+        """`on_imu` from the sample's values (the SITL's compiled intake logs ring rows, no sample made)."""
+        dt = t_us - self._last_imu_us if self._last_imu_us else 0
+        self._last_imu_us = t_us
+        w = self.ulog.write
+        w("sensor_combined", t_us, (*rates, dt, *accel, dt))
+        w("vehicle_attitude", self.now_us, (t_us, *euler_to_quat(roll, pitch, yaw)))
+        w("vehicle_angular_velocity", self.now_us, (t_us, *rates))
 
     def on_mocap(self, s: MocapSample) -> None:
-        self.ulog.write("vehicle_visual_odometry", self.now_us, (s.t_us, *s.position, *s.q))
+        self.mocap(s.t_us, s.position, s.q)
+
+    def mocap(self, t_us: int, position, q) -> None:
+        self.ulog.write("vehicle_visual_odometry", self.now_us, (t_us, *position, *q))
 
     def on_power(self, s: PowerSample) -> None:
+        self.power(s.t_us, s.voltage, s.current)
+
+    def power(self, t_us: int, voltage: float, current: float) -> None:
         if self._last_power_us is not None:
-            self._discharged_mah += s.current * (s.t_us - self._last_power_us) / 3.6e6  # A us -> mAh
-        self._last_power_us = s.t_us
-        if s.t_us >= self._battery_due:
-            self._battery_due = s.t_us + BATTERY_INTERVAL_US
-            self.ulog.write("battery_status", s.t_us, (s.voltage, s.current, self._discharged_mah))
+            self._discharged_mah += current * (t_us - self._last_power_us) / 3.6e6  # A us -> mAh
+        self._last_power_us = t_us
+        if t_us >= self._battery_due:
+            self._battery_due = t_us + BATTERY_INTERVAL_US
+            self.ulog.write("battery_status", t_us, (voltage, current, self._discharged_mah))
 
     def on_loadcell(self, s: LoadCellSample) -> None:
-        self.ulog.write("loadcell", s.t_us, (*s.thrust, *s.healthy))
+        self.loadcell(s.t_us, s.thrust, s.healthy)
+
+    def loadcell(self, t_us: int, thrust, healthy) -> None:
+        """`healthy`: per cell, anything with the flag's truth value (a ring's 0.0 / 1.0 too)."""
+        self.ulog.write("loadcell", t_us, (*thrust, *healthy))
 
     def text(self, t_us: int, severity: int, text: str) -> None:
         self.ulog.text(t_us, severity, text)

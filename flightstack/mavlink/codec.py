@@ -47,9 +47,15 @@ def pack(msg, link) -> bytes:
     values = FIELDS.get(type(msg))
     if values is None or link.signing.sign_outgoing:
         return msg.pack(link)
-    payload = msg.unpacker.pack(*values(msg))
+    return pack_values(type(msg), values(msg), link)
+
+
+def pack_values(kind, values, link) -> bytes:
+    """The unsigned packet of a message of class `kind` whose payload values, in wire order (as
+    FIELDS gives them), are `values`: `pack` without building the message object."""
+    payload = kind.unpacker.pack(*values)
     trimmed = payload.rstrip(b"\0") or payload[:1]  # MAVLink 2 trims the payload's trailing zeros, keeps one byte
-    msg_id = msg.id
+    msg_id = kind.id
     body = _HEADER.pack(mav.PROTOCOL_MARKER_V2, len(trimmed), 0, 0, link.seq, link.srcSystem, link.srcComponent,
                         msg_id & 0xFFFF, msg_id >> 16) + trimmed
-    return body + _CRC.pack(x25(body[1:] + _EXTRA[msg.crc_extra]))
+    return body + _CRC.pack(x25(body[1:] + _EXTRA[kind.crc_extra]))

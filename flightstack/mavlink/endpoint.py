@@ -39,6 +39,7 @@ MOCAP_COMPONENT = mav.MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY  # the in-process Opt
 _MOCAP_SENDER = (SYSTEM_ID, MOCAP_COMPONENT)
 _HANDLER_FAULTS = (ValueError, TypeError, OverflowError, ArithmeticError, IndexError, KeyError)
 FTP_NAK, FTP_ERR_UNKNOWN_COMMAND = 129, 7
+_NO_COVARIANCE = (0.0,) * 21  # ATT_POS_MOCAP's covariance as a bridge without one sends it (pymavlink's default)
 TEXT_REPEAT_US = 1_000_000  # the same STATUSTEXT at most once a second (streamed refusals)
 
 # SET_POSITION_TARGET_* type_mask bits
@@ -140,12 +141,18 @@ class Endpoint:
     def feed_mocap(self, s) -> None:
         """An in-process mocap sample (MocapSample), handled as the ATT_POS_MOCAP a bridge would send."""
         if self.tlog is not None:
-            self._log(codec.pack(mav.MAVLink_att_pos_mocap_message(s.t_us, list(s.q), *s.position), self._internal_out))
-            self._internal_out.seq = (self._internal_out.seq + 1) % 256
+            self.log_mocap(s.t_us, s.position, s.q)
         try:
             self._take_mocap(self.mocap.take(_MOCAP_SENDER, *as_att_pos_mocap(s), self.t_us))
         except _HANDLER_FAULTS as e:
             self._handler_failed("ATT_POS_MOCAP", _MOCAP_SENDER, e)
+
+    def log_mocap(self, t_us: int, position, q) -> None:
+        """The tlog's ATT_POS_MOCAP of an in-process mocap sample (there is a tlog), as a bridge
+        would have sent it: the packet `feed_mocap` logs, also for the SITL's compiled intake."""
+        out = self._internal_out
+        self._log(codec.pack_values(mav.MAVLink_att_pos_mocap_message, (t_us, *q, *position, *_NO_COVARIANCE), out))
+        out.seq = (out.seq + 1) % 256
 
     def handle(self, msg, link: Link | None) -> None:
         if msg.get_srcSystem() == SYSTEM_ID and msg.get_srcComponent() == COMPONENT_ID:

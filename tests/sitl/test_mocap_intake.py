@@ -8,7 +8,6 @@ feed_mocap (freeze, jump, late frames, re-acquisition) are exercised, and counte
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from flightstack.commander.modes import Mode
 from sitl import mocap_intake
@@ -79,13 +78,9 @@ def test_the_compiled_gate_takes_what_feed_mocap_takes_to_the_bit(monkeypatch):
     assert taken > 0.9 * counts[0] and handed >= counts[1:].sum() + compiled[-1][8], (taken, handed, counts)
 
 
-@pytest.mark.parametrize("extra", [{"log": True}, {"feed": False}])
-def test_the_wrapper_keeps_its_python_intake_where_it_does_more(extra, tmp_path):
-    """A log (every sample, the tlog's ATT_POS_MOCAP) or no feed (--mocap natnet): no compiled intake."""
-    if "log" in extra:
-        sim = build_sim("quad", 1, urls=[], log_dir=str(tmp_path), speed=float("inf"))
-    else:
-        sim = build_sim("quad", 1, urls=[], log_dir=None, speed=float("inf"), mocap="natnet")
+def test_the_wrapper_keeps_its_python_intake_where_it_does_more():
+    """No feed (--mocap natnet): no compiled intake (with a log it has one: tests/sitl/test_logged_intake.py)."""
+    sim = build_sim("quad", 1, urls=[], log_dir=None, speed=float("inf"), mocap="natnet")
     try:
         assert sim.lockstep._gated is None and not sim.lockstep._compiled_intake
     finally:
