@@ -48,6 +48,10 @@ from sitl.fault_knobs import FAULT_PARAMS, FaultKnobs
 
 SCHEDULE_ALIGN_US = 100_000  # SIM_*_SEQ schedules start on a whole 100 ms of simulated time
 HOLD_POLL_S = 0.001  # wall time between link reads while held
+# Sitl.run keeps the frames' packets and log rows queued while it runs flat out (no wait for the wall
+# clock), for at most this many frames: each frame's own datagram, tlog write and ULog write were
+# three system calls a frame; a datagram still leaves when full, and everything before any wait
+OUTPUT_FRAMES = 16
 FRAME_US = scheduler.FRAME_US
 _F, _I = ParamType.FLOAT, ParamType.INT
 
@@ -256,10 +260,12 @@ class Sitl:
     def held(self) -> bool:
         return self._hold_us is not None and self.world.t_us >= self._hold_us
 
-    def step(self) -> None:
+    def step(self, flush: bool = True) -> None:
         """One frame: mocap in, links read, commander, controller, world; then telemetry and logs.
         While held (SIM_HOLD_AT), only the links are read and answered (parameter echoes, and a
-        heartbeat after any message so a mode change or arming shows without simulated time passing)."""
+        heartbeat after any message so a mode change or arming shows without simulated time passing).
+        `flush` False: the frame's telemetry and log rows stay queued for `flush` (links send a
+        datagram when it is full; answers to what was read leave at once)."""
         t0 = self.endpoint.t_us = self.world.t_us
         if self.held:
             ep = self.endpoint
@@ -276,11 +282,18 @@ class Sitl:
             self.natnet.after_frame(t0, wall0, self.speed)
         t = self.world.t_us
         self._loadcell_health()
-        self.endpoint.send_telemetry(t)
+        self.endpoint.send_telemetry(t, flush)
         if self.log is not None:
             c = self.commander
             self.log.frame(t, self.fc.state, self.fc.signals, c.setpoint, c.mode, self.fc.armed,
                            c.vehicle == "quad" and c.mocap_fresh(), self._position_variance())
+            if flush:
+                self.log.flush()
+
+    def flush(self) -> None:
+        """What `step(flush=False)` left queued: packets out, tlog and ULog to their files."""
+        self.endpoint.flush_all()
+        if self.log is not None:
             self.log.flush()
 
     def _position_variance(self) -> tuple[float, float, float]:
@@ -339,14 +352,22 @@ class Sitl:
     def run(self) -> int:
         """Frames until --duration, SIGTERM or Ctrl-C; paced at --speed against the wall clock."""
         wall0, sim0 = time.monotonic(), self.lockstep.t_us
+        queued = 0  # frames whose output is queued (OUTPUT_FRAMES)
         try:
             while not self.stop_requested and (self.end_us is None or self.lockstep.t_us < self.end_us):
-                self.step()
+                queued += 1
+                self.step(flush=queued >= OUTPUT_FRAMES)
+                if queued >= OUTPUT_FRAMES:
+                    queued = 0
                 if self.held:
+                    self.flush()  # nothing waits while the vehicle does (cheap: no call when empty)
+                    queued = 0
                     time.sleep(HOLD_POLL_S)
                 elif self.speed != float("inf"):
                     ahead = (self.lockstep.t_us - sim0) / 1e6 / self.speed - (time.monotonic() - wall0)
                     if ahead > 0:
+                        self.flush()
+                        queued = 0
                         time.sleep(ahead)
                     elif ahead < -0.5:  # fell behind (slow machine, paused): pace from here, no burst
                         wall0, sim0 = time.monotonic(), self.lockstep.t_us

@@ -212,8 +212,9 @@ class Endpoint:
         self._text_id = self._text_id % 65535 + 1  # 1..65535: 0 means "not chunked"
         return self._text_id
 
-    def send_telemetry(self, t_us: int) -> None:
-        """Events first (texts, mission progress, parameter changes), then the streams that are due."""
+    def send_telemetry(self, t_us: int, flush: bool = True) -> None:
+        """Events first (texts, mission progress, parameter changes), then the streams that are due;
+        `flush` False leaves the packets queued on the links and the tlog for `flush_all`."""
         self.t_us = t_us
         for severity, text in self.cmd.texts:
             self.say(severity, text)
@@ -251,6 +252,11 @@ class Endpoint:
         for name in self.streams.due(t_us):
             for m in self.builder.build(name, t_us):
                 self.broadcast(m)
+        if flush:
+            self.flush_all()
+
+    def flush_all(self) -> None:
+        """The links' queued packets out and the tlog's to the file."""
         self.flush()
         if self.tlog is not None:
             self.tlog.flush()

@@ -48,6 +48,7 @@ class Streams:
     def __init__(self) -> None:
         self.interval_us = dict(DEFAULT_INTERVAL_US)
         self._next_us = {name: 0 for name in self.interval_us}
+        self._first_us = 0  # no stream is due before this (due's loop skipped on most frames)
 
     def knows(self, name: str) -> bool:
         return name in DEFAULT_INTERVAL_US
@@ -66,6 +67,7 @@ class Streams:
         # on the interval's own grid of simulated time, so the stamps a stream carries do not depend
         # on when (in wall-clock terms) a ground station asked for it
         self._next_us[name] = -(-t_us // interval) * interval if interval else t_us
+        self._first_us = min(self._first_us, self._next_us[name])
 
     def set_group_rate(self, stream_id: int, rate_hz: float, on: bool, t_us: int) -> None:
         """REQUEST_DATA_STREAM: one group (or all, MAV_DATA_STREAM_ALL) at rate_hz, or off."""
@@ -79,10 +81,18 @@ class Streams:
             self.set_interval(name, int(1e6 / rate_hz) if on and rate_hz > 0 else -1, t_us)
 
     def due(self, t_us: int) -> list[str]:
+        if t_us < self._first_us:
+            return []
         out = []
+        first = None
         for name, interval in self.interval_us.items():
-            if interval and t_us >= self._next_us[name]:
+            if not interval:
+                continue
+            if t_us >= self._next_us[name]:
                 out.append(name)
                 nxt = self._next_us[name] + interval
                 self._next_us[name] = nxt if nxt > t_us else t_us + interval
+            if first is None or self._next_us[name] < first:
+                first = self._next_us[name]
+        self._first_us = first if first is not None else t_us + MAX_INTERVAL_US
         return out
