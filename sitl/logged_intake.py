@@ -87,7 +87,7 @@ def log_loadcell_rounds(log, cells, now_us: int) -> tuple[bool, ...] | None:
     ring in one copy; the newest round's ADC flags (None: no round): LoadCells.poll's rounds and
     the flags of its last sample, without a sample per round."""
     n = cells.n
-    rows = cells.delivery.take(now_us).tolist()
+    rows = cells.delivery.rows(now_us)
     for r in rows:
         log.loadcell(int(r[STAMP]), r[RING_THRUST : RING_THRUST + n], r[RING_HEALTHY : RING_HEALTHY + n])
     return tuple(v != 0.0 for v in rows[-1][RING_HEALTHY : RING_HEALTHY + n]) if rows else None

@@ -203,6 +203,7 @@ class Sitl:
         stem = self._log_stem(log_dir, vehicle)
         epoch_us = int(time.time() * 1e6)
         tlog = TlogWriter(stem.with_suffix(".tlog"), epoch_us) if stem else None
+        self._frame_signals = None  # fc.signals of the frame being logged (Sitl.step), for _rotors too
         self.endpoint = Endpoint(urls, self.commander, fc, params, self._rotors, signing_key, tlog)
         self.knobs = SimKnobs(world, params, self.endpoint)
         # the fault knobs need a world that can fail (the protocol tests' kinematic fake cannot)
@@ -244,7 +245,7 @@ class Sitl:
         return log
 
     def _rotors(self) -> RotorTelemetry:
-        s = self.fc.signals
+        s = self._frame_signals if self._frame_signals is not None else self.fc.signals
         return RotorTelemetry(s.thrust_meas, s.thrust_target, s.throttle)
 
     def _supervise(self, t_us: int, fc) -> None:
@@ -282,13 +283,21 @@ class Sitl:
             self.natnet.after_frame(t0, wall0, self.speed)
         t = self.world.t_us
         self._loadcell_health()
-        self.endpoint.send_telemetry(t, flush)
-        if self.log is not None:
-            c = self.commander
-            self.log.frame(t, self.fc.state, self.fc.signals, c.setpoint, c.mode, self.fc.armed,
-                           c.vehicle == "quad" and c.mocap_fresh(), self._position_variance())
-            if flush:
-                self.log.flush()
+        if self.log is None:
+            self.endpoint.send_telemetry(t, flush)
+            return
+        # the frame's state and loop signals, read once for the telemetry and the log
+        st, sig = self.fc.state, self.fc.signals
+        self._frame_signals = sig
+        try:
+            self.endpoint.send_telemetry(t, flush, st)
+        finally:
+            self._frame_signals = None
+        c = self.commander
+        self.log.frame(t, st, sig, c.setpoint, c.mode, self.fc.armed,
+                       c.vehicle == "quad" and c.mocap_fresh(), self._position_variance())
+        if flush:
+            self.log.flush()
 
     def flush(self) -> None:
         """What `step(flush=False)` left queued: packets out, tlog and ULog to their files."""

@@ -212,9 +212,10 @@ class Endpoint:
         self._text_id = self._text_id % 65535 + 1  # 1..65535: 0 means "not chunked"
         return self._text_id
 
-    def send_telemetry(self, t_us: int, flush: bool = True) -> None:
+    def send_telemetry(self, t_us: int, flush: bool = True, state=None) -> None:
         """Events first (texts, mission progress, parameter changes), then the streams that are due;
-        `flush` False leaves the packets queued on the links and the tlog for `flush_all`."""
+        `flush` False leaves the packets queued on the links and the tlog for `flush_all`; `state`:
+        the controller's state now, if the caller has it (else the builders read it)."""
         self.t_us = t_us
         for severity, text in self.cmd.texts:
             self.say(severity, text)
@@ -249,9 +250,16 @@ class Endpoint:
             self.broadcast(self.builder.home_position(t_us))
         self.params.pump(self.broadcast)
         self.missions.pump()
-        for name in self.streams.due(t_us):
-            for m in self.builder.build(name, t_us):
-                self.broadcast(m)
+        due = self.streams.due(t_us)
+        if due:
+            b = self.builder
+            b.frame_state = state if state is not None else self.fc.state
+            try:
+                for name in due:
+                    for m in b.build(name, t_us):
+                        self.broadcast(m)
+            finally:
+                b.frame_state = None
         if flush:
             self.flush_all()
 

@@ -85,6 +85,9 @@ class TelemetryBuilder:
         self.rc = rc
         self.power: PowerSample | None = None
         self.innovation: Vec3 = (0.0, 0.0, 0.0)  # last mocap position minus the estimate before it, m
+        # the estimate a frame's streams are built from, read once for all of them (Endpoint.send_telemetry
+        # sets it for their duration); None: each builder reads the controller's state
+        self.frame_state = None
         self.sensors = RIG_SENSORS if commander.vehicle in RIG_VEHICLES else QUAD_SENSORS
         self._builders = {
             "HEARTBEAT": self.heartbeat, "SYS_STATUS": self.sys_status, "BATTERY_STATUS": self.battery_status,
@@ -105,6 +108,10 @@ class TelemetryBuilder:
         """The message(s) for `name` now (a list: per-rotor telemetry is several messages)."""
         out = self._builders[name](t_us)
         return out if isinstance(out, list) else [out]
+
+    def _state(self):
+        s = self.frame_state
+        return s if s is not None else self.fc.state
 
     # -- messages ----------------------------------------------------------------------------------
     def heartbeat(self, t_us: int):
@@ -184,21 +191,21 @@ class TelemetryBuilder:
         return mav.MAV_LANDED_STATE_IN_AIR
 
     def attitude(self, t_us: int):
-        s = self.fc.state
+        s = self._state()
         return mav.MAVLink_attitude_message(t_us // 1000, s.roll, s.pitch, s.yaw, *s.rates)
 
     def attitude_quaternion(self, t_us: int):
-        s = self.fc.state
+        s = self._state()
         return mav.MAVLink_attitude_quaternion_message(
             t_us // 1000, *euler_to_quat(s.roll, s.pitch, s.yaw), *s.rates, [0.0, 0.0, 0.0, 0.0]
         )
 
     def local_position_ned(self, t_us: int):
-        s = self.fc.state
+        s = self._state()
         return mav.MAVLink_local_position_ned_message(t_us // 1000, *s.position, *s.velocity)
 
     def global_position_int(self, t_us: int):
-        s = self.fc.state
+        s = self._state()
         lat, lon, alt = self.cmd.origin.to_global(s.position)
         rel = self.cmd.home[2] - s.position[2]
         vx, vy, vz = (_i16(v * 100) for v in s.velocity)
@@ -209,7 +216,7 @@ class TelemetryBuilder:
         )
 
     def vfr_hud(self, t_us: int):
-        s = self.fc.state
+        s = self._state()
         ground = math.hypot(s.velocity[0], s.velocity[1])
         _, _, alt = self.cmd.origin.to_global(s.position)
         cmd = self.rotors().command
@@ -226,7 +233,7 @@ class TelemetryBuilder:
     def gps_raw_int(self, t_us: int):
         """The motion-capture position as the vehicle's position fix: 3D while mocap is fresh (the
         rigs have none). Accuracies are unknown (UINT16_MAX), as the spec allows."""
-        s = self.fc.state
+        s = self._state()
         fix = mav.GPS_FIX_TYPE_3D_FIX if self.cmd.mocap_fresh() else mav.GPS_FIX_TYPE_NO_FIX
         lat, lon, alt = self.cmd.origin.to_global(s.position)
         ground = math.hypot(s.velocity[0], s.velocity[1])

@@ -150,6 +150,25 @@ class Delivery:
         self.read = read
         return rows
 
+    def rows(self, now_us: int) -> list[list[float]]:
+        """`poll` as Python lists, one slice of the ring converted at once: for a reader of a few
+        rows a frame in Python (the SITL's load-cell log), where `take`'s numpy calls cost more."""
+        written = int(self.state[self.count_index])
+        read = self.read
+        n = self.ring.shape[0]
+        if written == read:
+            return []
+        if written - read > n:
+            raise RuntimeError(f"sensor ring overrun: {written - read} samples pending in a ring of {n}; poll more often")
+        start = read % n
+        stop = start + (written - read)
+        rows = self.ring[start:stop].tolist() if stop <= n else self.ring[start:].tolist() + self.ring[: stop - n].tolist()
+        k = 0
+        while k < len(rows) and rows[k][VISIBLE] <= now_us:
+            k += 1
+        self.read = read + k
+        return rows[:k] if k < len(rows) else rows
+
     def take(self, now_us: int) -> np.ndarray:
         """`poll` as one 2-D copy of the rows (numpy, no Python loop per row): for draining many
         rows at once (World.sync's half-full rings, World.place's discard), where `poll`'s

@@ -74,3 +74,32 @@ def test_the_compiled_intake_logs_what_the_python_intake_logs(tmp_path, monkeypa
     assert len(ulog_c) == len(ulog_p) > 1_000_000
     first = next((i for i, (a, b) in enumerate(zip(ulog_c, ulog_p)) if a != b), None)
     assert first is None, f"ULog byte {first} differs"
+
+
+def test_delivery_rows_are_polls_rows_across_the_rings_wrap():
+    """Delivery.rows (the load-cell log's read) hands out the rows poll would, in order, as lists:
+    only those visible by now, the rest kept for later, across the ring's end."""
+    import numpy as np
+
+    from sitl.sensors.clock import STAMP, VISIBLE, Delivery
+
+    def fill(ring, state, first, count):
+        for k in range(first, first + count):
+            ring[k % len(ring)] = (k * 100, k * 100 + 250, float(k))  # stamp, visible 250 us later, a value
+        state[0] = first + count
+
+    rings = [np.zeros((8, 3)) for _ in range(2)]
+    states = [np.zeros(1) for _ in range(2)]
+    by_poll, by_rows = Delivery(rings[0], states[0], 0), Delivery(rings[1], states[1], 0)
+    got_poll, got_rows, written = [], [], 0
+    for now in range(0, 4000, 330):  # a row every 100 us up to 3 ms, polled every 330 us
+        due = min(now // 100 + 1, 30) - written
+        for ring, state in zip(rings, states):
+            fill(ring, state, written, due)
+        written += due
+        got_poll.append([r.tolist() for r in by_poll.poll(now)])
+        got_rows.append(by_rows.rows(now))
+        assert all(r[VISIBLE] <= now for r in got_rows[-1])
+    assert got_rows == got_poll
+    assert [r[STAMP] for b in got_rows for r in b] == [k * 100.0 for k in range(written)]  # all of them, in order
+    assert by_rows.read == by_poll.read == written
