@@ -33,7 +33,7 @@ from mission.settings import Settings, check as check_settings
 # `flightstack sitl --speed`: a cap, not a target (the SITL reaches ~30x on a free core). The ground
 # station must read the telemetry as fast as it comes, ~600 messages a simulated second at
 # mission.fastmav's few microseconds each (pymavlink's parser took ~30 us and held this at 10x), and
-# the vehicle sends each frame's packets as one datagram, so the socket buffer holds tens of seconds
+# the vehicle sends its frames' packets as few full datagrams, so the socket buffer holds tens of seconds
 SITL_SPEED = 50
 # through the mocap chain (--mocap natnet) every simulated second carries 120 NatNet frames and as
 # many MAVLink poses through two more processes, in wall time: at 10x a shared 2-core machine

@@ -242,6 +242,7 @@ class Sitl:
         log.start()  # a Ctrl-C from here on leaves a readable log
         self.params.subscribe(log.param)
         self.endpoint.on_text = log.text
+        self.endpoint.before_send = log.flush
         return log
 
     def _rotors(self) -> RotorTelemetry:
@@ -290,20 +291,18 @@ class Sitl:
         st, sig = self.fc.state, self.fc.signals
         self._frame_signals = sig
         try:
-            self.endpoint.send_telemetry(t, flush, st)
+            self.endpoint.send_telemetry(t, False, st)
         finally:
             self._frame_signals = None
         c = self.commander
         self.log.frame(t, st, sig, c.setpoint, c.mode, self.fc.armed,
                        c.vehicle == "quad" and c.mocap_fresh(), self._position_variance())
         if flush:
-            self.log.flush()
+            self.flush()  # the logs first: on disk, they are never behind what a link has sent
 
     def flush(self) -> None:
-        """What `step(flush=False)` left queued: packets out, tlog and ULog to their files."""
-        self.endpoint.flush_all()
-        if self.log is not None:
-            self.log.flush()
+        """What `step(flush=False)` left queued: tlog and ULog to their files, then the packets out."""
+        self.endpoint.flush()
 
     def _position_variance(self) -> tuple[float, float, float]:
         """The Kalman filter's position variance per NED axis (m^2, at its fusion horizon)."""
@@ -386,6 +385,7 @@ class Sitl:
 
     def close(self) -> None:
         if self.log is not None:
+            self.endpoint.before_send = None
             self.log.close()
             self.log = None
         if self.natnet is not None:

@@ -2,8 +2,10 @@
 the format pymavlink, MAVProxy and MAVExplorer read.
 
 The stamp is `epoch_us + t_us`: the wall-clock instant the run started plus *simulated* time, so
-a log of a run at --speed 10 still spaces its packets in vehicle time. Each frame's packets go
-to the file in one unbuffered write, so a killed process leaves whole packets behind.
+a log of a run at --speed 10 still spaces its packets in vehicle time. The packets queued since
+the last `flush` go to the file in one unbuffered write (the SITL flushes every frame it waits
+after, else every few frames: sitl.process OUTPUT_FRAMES), so a killed process leaves whole
+packets behind.
 """
 
 from __future__ import annotations

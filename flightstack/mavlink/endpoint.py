@@ -92,6 +92,7 @@ class Endpoint:
         self._last_breaches = 0
         self._text_id = 0
         self.on_text: Callable[[int, int, str], None] | None = None  # each STATUSTEXT sent: (t_us, severity, text)
+        self.before_send: Callable[[], None] | None = None  # flush's hook: the owner's own log written first
         self._handlers: dict[str, Callable] = {
             "HEARTBEAT": self._heartbeat,
             "PARAM_REQUEST_LIST": lambda m, r: self.params.request_list(r),
@@ -134,7 +135,12 @@ class Endpoint:
         return n
 
     def flush(self) -> None:
-        """Send every link's queued packets (links.Link.flush)."""
+        """Send every link's queued packets (links.Link.flush), the logs written first (the tlog's
+        packets, then `before_send`), so a log on disk is never behind what a link has sent."""
+        if self.tlog is not None:
+            self.tlog.flush()
+        if self.before_send is not None:
+            self.before_send()
         for link in self.links:
             link.flush()
 
@@ -214,7 +220,7 @@ class Endpoint:
 
     def send_telemetry(self, t_us: int, flush: bool = True, state=None) -> None:
         """Events first (texts, mission progress, parameter changes), then the streams that are due;
-        `flush` False leaves the packets queued on the links and the tlog for `flush_all`; `state`:
+        `flush` False leaves the packets queued on the links and the tlog for `flush`; `state`:
         the controller's state now, if the caller has it (else the builders read it)."""
         self.t_us = t_us
         for severity, text in self.cmd.texts:
@@ -261,13 +267,7 @@ class Endpoint:
             finally:
                 b.frame_state = None
         if flush:
-            self.flush_all()
-
-    def flush_all(self) -> None:
-        """The links' queued packets out and the tlog's to the file."""
-        self.flush()
-        if self.tlog is not None:
-            self.tlog.flush()
+            self.flush()
 
     def close(self) -> None:
         for link in self.links:

@@ -43,8 +43,9 @@ class Link:
             raise ValueError(f"--mavlink {url}: cannot open ({e})") from None
         self.conn.mav.robust_parsing = True
         self._datagrams = isinstance(self.conn, mavutil.mavudp)
-        self._out: list[bytes] = []  # packed, not yet sent
+        self._out: list[bytes] = []  # packed, not yet sent: the datagram being filled
         self._out_bytes = 0
+        self._full: list[bytes] = []  # whole datagrams waiting for `flush`
 
     def enable_signing(self, key: bytes, stream_timestamps: dict) -> None:
         self.conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=allow_unsigned, link_id=self.link_id)
@@ -87,22 +88,26 @@ class Link:
         buf = codec.pack(msg, self.conn.mav)
         self.conn.mav.seq = (self.conn.mav.seq + 1) % 256
         if self._out_bytes + len(buf) > MAX_DATAGRAM:
-            self.flush()
+            self._full.append(b"".join(self._out))
+            self._out.clear()
+            self._out_bytes = 0
         self._out.append(buf)
         self._out_bytes += len(buf)
         return buf
 
     def flush(self) -> None:
-        """Send what is queued: one write (on UDP one datagram of whole packets)."""
-        if not self._out:
-            return
-        data = b"".join(self._out)
-        self._out.clear()
-        self._out_bytes = 0
-        try:
-            self.conn.write(data)
-        except OSError:
-            pass  # nobody listening on a udpout/tcp peer yet: telemetry is fire-and-forget
+        """Send what is queued: one write per datagram of whole packets (on a stream link, of at
+        most MAX_DATAGRAM bytes too)."""
+        if self._out:
+            self._full.append(b"".join(self._out))
+            self._out.clear()
+            self._out_bytes = 0
+        for data in self._full:
+            try:
+                self.conn.write(data)
+            except OSError:
+                pass  # nobody listening on a udpout/tcp peer yet: telemetry is fire-and-forget
+        self._full.clear()
 
     def close(self) -> None:
         self.flush()
