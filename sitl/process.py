@@ -49,9 +49,11 @@ from sitl.fault_knobs import FAULT_PARAMS, FaultKnobs
 SCHEDULE_ALIGN_US = 100_000  # SIM_*_SEQ schedules start on a whole 100 ms of simulated time
 HOLD_POLL_S = 0.001  # wall time between link reads while held
 # Sitl.run keeps the frames' packets and log rows queued while it runs flat out (no wait for the wall
-# clock), for at most this many frames: each frame's own datagram, tlog write and ULog write were
-# three system calls a frame; a datagram still leaves when full, and everything before any wait
+# clock, or waits shorter than FLUSH_WAIT_S), for at most this many frames: each frame's own
+# datagram, tlog write and ULog write were three system calls a frame; everything leaves before a
+# longer wait (at --speed 5 or less, every frame) and while held
 OUTPUT_FRAMES = 16
+FLUSH_WAIT_S = 0.001
 FRAME_US = scheduler.FRAME_US
 _F, _I = ParamType.FLOAT, ParamType.INT
 
@@ -374,8 +376,9 @@ class Sitl:
                 elif self.speed != float("inf"):
                     ahead = (self.lockstep.t_us - sim0) / 1e6 / self.speed - (time.monotonic() - wall0)
                     if ahead > 0:
-                        self.flush()
-                        queued = 0
+                        if ahead >= FLUSH_WAIT_S:
+                            self.flush()
+                            queued = 0
                         time.sleep(ahead)
                     elif ahead < -0.5:  # fell behind (slow machine, paused): pace from here, no burst
                         wall0, sim0 = time.monotonic(), self.lockstep.t_us

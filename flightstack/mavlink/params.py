@@ -41,6 +41,8 @@ class ParamProtocol:
 
     def pump(self, broadcast: Callable) -> None:
         """Announce changed values on every link, then the next burst of requested lists."""
+        if not (self._changed or self._queue):  # every frame but a few
+            return
         for name in dict.fromkeys(self._changed):
             broadcast(self.value_message(name))
         self._changed.clear()

@@ -66,9 +66,9 @@ def _sim(station, tmp_path, speed: float, duration_s: float | None = None):
 
 @pytest.mark.parametrize("paced", [True, False])
 def test_paced_each_frame_leaves_with_it_flat_out_frames_leave_together(station, tmp_path, paced):
-    # paced at 2x, a frame has 5 ms of wall time to wait in (a frame that overran one may share a
+    # paced at real time, a frame has 10 ms of wall time to wait in (a frame that overran one may share a
     # datagram with the next: the median is the rule)
-    sim = _sim(station, tmp_path, 2.0 if paced else float("inf"), duration_s=1.0)
+    sim = _sim(station, tmp_path, 1.0 if paced else float("inf"), duration_s=1.0)
     sim.run()
     got = _datagrams(station)
     per_datagram = sorted(sum(_msg_id(p) == ATTITUDE for p in _packets(d)) for d in got)
