@@ -81,7 +81,8 @@ def check(settings: Settings, trials: list[str]) -> None:
         except ParamError as e:
             raise SettingsError(f"--set for {trial} ({p.vehicle}): {e}") from None
         try:
-            World(p.vehicle, seed=0, lock_level=p.lock_level, overrides=settings.world)
+            if settings.world:  # the world's own files are checked in its tests: only changes need a build
+                World(p.vehicle, seed=0, lock_level=p.lock_level, overrides=settings.world)
             timeline = p.with_world(settings.world)
             script.check_timeline(timeline)
             analysis.check_windows(timeline)
