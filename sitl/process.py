@@ -22,6 +22,7 @@ what makes a trial over MAVLink meet exactly the instants of the in-process (`--
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import signal
@@ -47,6 +48,12 @@ from sitl.fault_knobs import FAULT_PARAMS, FaultKnobs
 
 SCHEDULE_ALIGN_US = 100_000  # SIM_*_SEQ schedules start on a whole 100 ms of simulated time
 HOLD_POLL_S = 0.001  # wall time between link reads while held
+# Sitl.run keeps the frames' packets and log rows queued while it runs flat out (no wait for the wall
+# clock, or waits shorter than FLUSH_WAIT_S), for at most this many frames: each frame's own
+# datagram, tlog write and ULog write were three system calls a frame; everything leaves before a
+# longer wait (at --speed 5 or less, every frame) and while held
+OUTPUT_FRAMES = 16
+FLUSH_WAIT_S = 0.001
 FRAME_US = scheduler.FRAME_US
 _F, _I = ParamType.FLOAT, ParamType.INT
 
@@ -140,10 +147,14 @@ class _MocapOverMavlink:
         return self._fc.frame
 
     def compiled_intake(self, world):
-        """The lockstep's compiled equivalent of these methods (sitl/mocap_intake.py), or None where
-        they do more than it can: a log to write (every sample, the tlog's ATT_POS_MOCAP), no feed."""
-        if self._log is not None or self._ep.tlog is not None or not self._feed:
+        """The lockstep's compiled equivalent of these methods (sitl/mocap_intake.py; with logs,
+        sitl/logged_intake.py around it), or None where they do more than it can: no feed (--mocap natnet)."""
+        if not self._feed:
             return None
+        if self._log is not None or self._ep.tlog is not None:
+            from sitl.logged_intake import LoggedIntake
+
+            return LoggedIntake(world, self._ep, self._log)
         from sitl.mocap_intake import GatedIntake
 
         return GatedIntake(world, self._ep, self.on_mocap)
@@ -194,6 +205,7 @@ class Sitl:
         stem = self._log_stem(log_dir, vehicle)
         epoch_us = int(time.time() * 1e6)
         tlog = TlogWriter(stem.with_suffix(".tlog"), epoch_us) if stem else None
+        self._frame_signals = None  # fc.signals of the frame being logged (Sitl.step), for _rotors too
         self.endpoint = Endpoint(urls, self.commander, fc, params, self._rotors, signing_key, tlog)
         self.knobs = SimKnobs(world, params, self.endpoint)
         # the fault knobs need a world that can fail (the protocol tests' kinematic fake cannot)
@@ -201,9 +213,8 @@ class Sitl:
         self.commander.health.link.signing = signing_key is not None
         self._adc_ok = (True,) * fc.n_rotors
         self._loadcells_seen: tuple | None = None  # (ADC flags, fault codes) the last frame acted on
-        cells = getattr(world, "loadcells", None)  # the protocol tests' kinematic fake has none
-        self._loadcell_flags = cells.poll_health if cells is not None else None
         self.log = self._open_log(stem, world.t_us, vehicle, origin) if stem else None
+        self._loadcell_rounds = self._loadcell_reader(world)
         self.lockstep = runner(world, _MocapOverMavlink(fc, self.endpoint, self.log, mocap == "internal"),
                                supervisor=self._supervise)
         self.log_paths = [str(stem.with_suffix(s)) for s in (".tlog", ".ulg")] if stem else []
@@ -233,10 +244,11 @@ class Sitl:
         log.start()  # a Ctrl-C from here on leaves a readable log
         self.params.subscribe(log.param)
         self.endpoint.on_text = log.text
+        self.endpoint.before_send = log.flush
         return log
 
     def _rotors(self) -> RotorTelemetry:
-        s = self.fc.signals
+        s = self._frame_signals if self._frame_signals is not None else self.fc.signals
         return RotorTelemetry(s.thrust_meas, s.thrust_target, s.throttle)
 
     def _supervise(self, t_us: int, fc) -> None:
@@ -252,10 +264,12 @@ class Sitl:
     def held(self) -> bool:
         return self._hold_us is not None and self.world.t_us >= self._hold_us
 
-    def step(self) -> None:
+    def step(self, flush: bool = True) -> None:
         """One frame: mocap in, links read, commander, controller, world; then telemetry and logs.
         While held (SIM_HOLD_AT), only the links are read and answered (parameter echoes, and a
-        heartbeat after any message so a mode change or arming shows without simulated time passing)."""
+        heartbeat after any message so a mode change or arming shows without simulated time passing).
+        `flush` False: the frame's telemetry and log rows stay queued for `flush` (links send a
+        datagram when it is full; answers to what was read leave at once)."""
         t0 = self.endpoint.t_us = self.world.t_us
         if self.held:
             ep = self.endpoint
@@ -272,12 +286,25 @@ class Sitl:
             self.natnet.after_frame(t0, wall0, self.speed)
         t = self.world.t_us
         self._loadcell_health()
-        self.endpoint.send_telemetry(t)
-        if self.log is not None:
-            c = self.commander
-            self.log.frame(t, self.fc.state, self.fc.signals, c.setpoint, c.mode, self.fc.armed,
-                           c.vehicle == "quad" and c.mocap_fresh(), self._position_variance())
-            self.log.flush()
+        if self.log is None:
+            self.endpoint.send_telemetry(t, flush)
+            return
+        # the frame's state and loop signals, read once for the telemetry and the log
+        st, sig = self.fc.state, self.fc.signals
+        self._frame_signals = sig
+        try:
+            self.endpoint.send_telemetry(t, False, st)
+        finally:
+            self._frame_signals = None
+        c = self.commander
+        self.log.frame(t, st, sig, c.setpoint, c.mode, self.fc.armed,
+                       c.vehicle == "quad" and c.mocap_fresh(), self._position_variance())
+        if flush:
+            self.flush()  # the logs first: on disk, they are never behind what a link has sent
+
+    def flush(self) -> None:
+        """What `step(flush=False)` left queued: tlog and ULog to their files, then the packets out."""
+        self.endpoint.flush()
 
     def _position_variance(self) -> tuple[float, float, float]:
         """The Kalman filter's position variance per NED axis (m^2, at its fusion horizon)."""
@@ -308,11 +335,24 @@ class Sitl:
                 self.endpoint.say(4 if not flag else 6, f"load cell {rotor} ADC {'healthy' if flag else 'SATURATED'}")
         self._adc_ok = flags
 
+    def _loadcell_reader(self, world):
+        """now_us -> the newest round's ADC flags (None: none since the last call), every round to
+        the log on the way, without a sample per round; None for a world without load cells (the
+        protocol tests' kinematic fake), which `poll_loadcell` serves."""
+        cells = getattr(world, "loadcells", None)
+        if cells is None:
+            return None
+        if self.log is None:
+            return cells.poll_health
+        from sitl.logged_intake import log_loadcell_rounds
+
+        return functools.partial(log_loadcell_rounds, self.log, cells)
+
     def _new_loadcell_flags(self) -> tuple[bool, ...] | None:
         """The newest load-cell round's ADC flags (None: no round since the last frame); every round
         goes to the log. Without a log only the flags are read, not a sample built per round."""
-        if self.log is None and self._loadcell_flags is not None:
-            return self._loadcell_flags(self.world.t_us)
+        if self._loadcell_rounds is not None:
+            return self._loadcell_rounds(self.world.t_us)
         samples = self.world.poll_loadcell()
         if self.log is not None:
             for s in samples:
@@ -322,14 +362,23 @@ class Sitl:
     def run(self) -> int:
         """Frames until --duration, SIGTERM or Ctrl-C; paced at --speed against the wall clock."""
         wall0, sim0 = time.monotonic(), self.lockstep.t_us
+        queued = 0  # frames whose output is queued (OUTPUT_FRAMES)
         try:
             while not self.stop_requested and (self.end_us is None or self.lockstep.t_us < self.end_us):
-                self.step()
+                queued += 1
+                self.step(flush=queued >= OUTPUT_FRAMES)
+                if queued >= OUTPUT_FRAMES:
+                    queued = 0
                 if self.held:
+                    self.flush()  # nothing waits while the vehicle does (cheap: no call when empty)
+                    queued = 0
                     time.sleep(HOLD_POLL_S)
                 elif self.speed != float("inf"):
                     ahead = (self.lockstep.t_us - sim0) / 1e6 / self.speed - (time.monotonic() - wall0)
                     if ahead > 0:
+                        if ahead >= FLUSH_WAIT_S:
+                            self.flush()
+                            queued = 0
                         time.sleep(ahead)
                     elif ahead < -0.5:  # fell behind (slow machine, paused): pace from here, no burst
                         wall0, sim0 = time.monotonic(), self.lockstep.t_us
@@ -339,6 +388,7 @@ class Sitl:
 
     def close(self) -> None:
         if self.log is not None:
+            self.endpoint.before_send = None
             self.log.close()
             self.log = None
         if self.natnet is not None:

@@ -39,6 +39,7 @@ MOCAP_COMPONENT = mav.MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY  # the in-process Opt
 _MOCAP_SENDER = (SYSTEM_ID, MOCAP_COMPONENT)
 _HANDLER_FAULTS = (ValueError, TypeError, OverflowError, ArithmeticError, IndexError, KeyError)
 FTP_NAK, FTP_ERR_UNKNOWN_COMMAND = 129, 7
+_NO_COVARIANCE = (0.0,) * 21  # ATT_POS_MOCAP's covariance as a bridge without one sends it (pymavlink's default)
 TEXT_REPEAT_US = 1_000_000  # the same STATUSTEXT at most once a second (streamed refusals)
 
 # SET_POSITION_TARGET_* type_mask bits
@@ -91,6 +92,7 @@ class Endpoint:
         self._last_breaches = 0
         self._text_id = 0
         self.on_text: Callable[[int, int, str], None] | None = None  # each STATUSTEXT sent: (t_us, severity, text)
+        self.before_send: Callable[[], None] | None = None  # flush's hook: the owner's own log written first
         self._handlers: dict[str, Callable] = {
             "HEARTBEAT": self._heartbeat,
             "PARAM_REQUEST_LIST": lambda m, r: self.params.request_list(r),
@@ -133,19 +135,30 @@ class Endpoint:
         return n
 
     def flush(self) -> None:
-        """Send every link's queued packets (links.Link.flush)."""
+        """Send every link's queued packets (links.Link.flush), the logs written first (the tlog's
+        packets, then `before_send`), so a log on disk is never behind what a link has sent."""
+        if self.tlog is not None:
+            self.tlog.flush()
+        if self.before_send is not None:
+            self.before_send()
         for link in self.links:
             link.flush()
 
     def feed_mocap(self, s) -> None:
         """An in-process mocap sample (MocapSample), handled as the ATT_POS_MOCAP a bridge would send."""
         if self.tlog is not None:
-            self._log(codec.pack(mav.MAVLink_att_pos_mocap_message(s.t_us, list(s.q), *s.position), self._internal_out))
-            self._internal_out.seq = (self._internal_out.seq + 1) % 256
+            self.log_mocap(s.t_us, s.position, s.q)
         try:
             self._take_mocap(self.mocap.take(_MOCAP_SENDER, *as_att_pos_mocap(s), self.t_us))
         except _HANDLER_FAULTS as e:
             self._handler_failed("ATT_POS_MOCAP", _MOCAP_SENDER, e)
+
+    def log_mocap(self, t_us: int, position, q) -> None:
+        """The tlog's ATT_POS_MOCAP of an in-process mocap sample (there is a tlog), as a bridge
+        would have sent it: the packet `feed_mocap` logs, also for the SITL's compiled intake."""
+        out = self._internal_out
+        self._log(codec.pack_values(mav.MAVLink_att_pos_mocap_message, (t_us, *q, *position, *_NO_COVARIANCE), out))
+        out.seq = (out.seq + 1) % 256
 
     def handle(self, msg, link: Link | None) -> None:
         if msg.get_srcSystem() == SYSTEM_ID and msg.get_srcComponent() == COMPONENT_ID:
@@ -205,8 +218,10 @@ class Endpoint:
         self._text_id = self._text_id % 65535 + 1  # 1..65535: 0 means "not chunked"
         return self._text_id
 
-    def send_telemetry(self, t_us: int) -> None:
-        """Events first (texts, mission progress, parameter changes), then the streams that are due."""
+    def send_telemetry(self, t_us: int, flush: bool = True, state=None) -> None:
+        """Events first (texts, mission progress, parameter changes), then the streams that are due;
+        `flush` False leaves the packets queued on the links and the tlog for `flush`; `state`:
+        the controller's state now, if the caller has it (else the builders read it)."""
         self.t_us = t_us
         for severity, text in self.cmd.texts:
             self.say(severity, text)
@@ -241,12 +256,18 @@ class Endpoint:
             self.broadcast(self.builder.home_position(t_us))
         self.params.pump(self.broadcast)
         self.missions.pump()
-        for name in self.streams.due(t_us):
-            for m in self.builder.build(name, t_us):
-                self.broadcast(m)
-        self.flush()
-        if self.tlog is not None:
-            self.tlog.flush()
+        due = self.streams.due(t_us)
+        if due:
+            b = self.builder
+            b.frame_state = state if state is not None else self.fc.state
+            try:
+                for name in due:
+                    for m in b.build(name, t_us):
+                        self.broadcast(m)
+            finally:
+                b.frame_state = None
+        if flush:
+            self.flush()
 
     def close(self) -> None:
         for link in self.links:
