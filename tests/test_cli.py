@@ -163,14 +163,19 @@ def test_a_vehicle_that_never_answers_is_a_runtime_failure(tmp_path):
     _one_line_error(out, 1, "fly")
 
 
+def _prints_no_module(code: str) -> None:
+    """`code`, run in a fresh interpreter, prints the (sorted) modules it found imported: none."""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
+
+
 def test_help_imports_no_simulation_nor_mavlink():
     # `flightstack --help` builds every subcommand's parser: their modules stay light (lazy imports)
     code = ("import sys; from flightstack.cli import build_parser; build_parser(); "
             "print(sorted({m.split('.')[0] if m.startswith(('pymavlink', 'numba', 'matplotlib')) else m for m in sys.modules "
             "if m.startswith(('pymavlink', 'numba', 'matplotlib', 'sitl.process', 'sitl.world', 'mission.gcs', 'mission.tlog'))}))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "[]"
+    _prints_no_module(code)
 
 
 def test_a_port_that_cannot_be_listened_on_is_bad_input_a_refused_peer_a_failure(tmp_path):
@@ -193,9 +198,7 @@ def test_the_main_job_imports_nothing_of_the_sweep_extra():
     code = ("import sys, mission.trial_cmd, mission.trial, mission.plots, mission.report, mission.comparison, "
             "sitl.process, sitl.cli; from mission.campaign import extra; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in extra.MODULES))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "[]"
+    _prints_no_module(code)
 
 
 def test_the_test_and_cluster_extras_hold_the_sweep_extra():
