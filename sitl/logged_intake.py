@@ -90,4 +90,4 @@ def log_loadcell_rounds(log, cells, now_us: int) -> tuple[bool, ...] | None:
     rows = cells.delivery.rows(now_us)
     for r in rows:
         log.loadcell(int(r[STAMP]), r[RING_THRUST : RING_THRUST + n], r[RING_HEALTHY : RING_HEALTHY + n])
-    return tuple(v != 0.0 for v in rows[-1][RING_HEALTHY : RING_HEALTHY + n]) if rows else None
+    return cells.healthy_of(rows[-1]) if rows else None

@@ -150,22 +150,6 @@ class Delivery:
         self.read = read
         return rows
 
-    def poll_last(self, now_us: int) -> np.ndarray | None:
-        """`poll`'s newest row alone (None: no row visible), the same rows consumed: for a reader of
-        the newest sample only (the SITL's load-cell health, every frame), no copy made of the others."""
-        written = int(self.state[self.count_index])
-        read = self.read
-        ring = self.ring
-        n = ring.shape[0]
-        if written - read > n:
-            raise RuntimeError(f"sensor ring overrun: {written - read} samples pending in a ring of {n}; poll more often")
-        last = -1
-        while read < written and ring[read % n, VISIBLE] <= now_us:
-            last = read % n
-            read += 1
-        self.read = read
-        return None if last < 0 else ring[last].copy()
-
     def rows(self, now_us: int) -> list[list[float]]:
         """`poll` as Python lists, one slice of the ring converted at once: for a reader of a few
         rows a frame in Python (the SITL's load-cell log), where `take`'s numpy calls cost more."""

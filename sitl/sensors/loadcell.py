@@ -237,8 +237,12 @@ class LoadCells(SampledSensor):
     def poll_health(self, now_us: int) -> tuple[bool, ...] | None:
         """`poll` for a reader that needs only the newest sample's `healthy` (None: no new sample):
         the same rows consumed, without building a sample per row."""
-        row = self.delivery.poll_last(now_us)
-        return None if row is None else tuple([v != 0.0 for v in row[RING_HEALTHY : RING_HEALTHY + self.n].tolist()])
+        rows = self.delivery.rows(now_us)
+        return self.healthy_of(rows[-1]) if rows else None
+
+    def healthy_of(self, row) -> tuple[bool, ...]:
+        """A ring row's (a list's, as `Delivery.rows` gives it) per-cell ADC health flags."""
+        return tuple([v != 0.0 for v in row[RING_HEALTHY : RING_HEALTHY + self.n]])
 
     def _sample(self, row: np.ndarray) -> LoadCellSample:
         n = self.n
