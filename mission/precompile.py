@@ -73,6 +73,16 @@ def _frame() -> None:
         sim.step()
 
 
+PARTS = (_world, _controller, _frame)  # the order bench/coldstart.py --compiles runs them in
+
+
+def _timed(part) -> tuple[str, float, float, float]:
+    """Run a part; its name, start and end (perf_counter: one clock for all processes) and CPU seconds."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    part()
+    return part.__name__.strip("_"), t0, time.perf_counter(), time.process_time() - c0
+
+
 def ensure(progress: bool = True) -> float:
     """Fill a cold cache (no-op when warm); the seconds it took."""
     if warm():
@@ -83,10 +93,10 @@ def ensure(progress: bool = True) -> float:
               "runs) on 2 processes, 60-90 s of CPU, about 45 s on 2 free cores...", file=sys.stderr, flush=True)
     # spawned, not forked: a fork of this process, whose pool threads already run, can start deadlocked
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
-        for f in [pool.submit(_world), pool.submit(_controller)]:
-            f.result()
-        pool.submit(_frame).result()  # after both: it loads their halves from the cache
+        parts = [f.result() for f in [pool.submit(_timed, _world), pool.submit(_timed, _controller)]]
+        parts.append(pool.submit(_timed, _frame).result())  # after both: it loads their halves from the cache
     took = time.perf_counter() - t0
     if progress:
-        print(f"compiled in {took:.0f} s", file=sys.stderr, flush=True)
+        each = ", ".join(f"{name} {cpu:.1f} s CPU in {t1 - t0:.1f}-{t2 - t0:.1f} s" for name, t1, t2, cpu in parts)
+        print(f"compiled in {took:.0f} s ({each})", file=sys.stderr, flush=True)
     return took
