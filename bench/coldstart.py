@@ -85,11 +85,11 @@ def compiles(parts: list[str], top: int) -> None:
 
         def on_start(self, ev):
             f = ev.data["dispatcher"].py_func
-            stack.append([f"{f.__module__}.{f.__qualname__}", time.perf_counter(), 0.0])
+            stack.append([f"{f.__module__}.{f.__qualname__}", time.process_time(), 0.0])
 
         def on_end(self, ev):
             name, t0, inner = stack.pop()
-            took = time.perf_counter() - t0
+            took = time.process_time() - t0
             if stack:
                 stack[-1][2] += took
             done.append((self.part, f"{name}{ev.data['args']}", took - inner))
@@ -106,7 +106,7 @@ def compiles(parts: list[str], top: int) -> None:
     per = defaultdict(list)
     for part, sig, own in done:
         per[re.sub(r"\(.*", "", sig)].append((own, part, sig))
-    print(f"\n{len(done)} compiles, {sum(d[2] for d in done):.1f} s; the {top} largest (own seconds):")
+    print(f"\n{len(done)} compiles, {sum(d[2] for d in done):.1f} s; the {top} largest (own CPU seconds):")
     for part, sig, own in sorted(done, key=lambda d: -d[2])[:top]:
         print(f"  {own:5.2f} {part:12s} {sig[:160]}")
     print("\ncompiled more than once:")
