@@ -4,14 +4,15 @@ numba compiles the per-tick and per-frame code at its first call and caches it n
 (`__pycache__/*.nbi`, `*.nbc`; or under NUMBA_CACHE_DIR); every later process loads it in about a
 second. A cold first trial used to compile all of it in each of its two vehicles at once, twice the
 same work. Here, before the vehicles start, the cold cache is filled by two processes that split
-the work: one compiles the world's tick (`World.advance`: physics, environment, sensors), the other
-the controller's compiled path through its typed API (intake, estimator, outer step, thrust loops,
-load-cell checks). Then one of them runs a few frames of the vehicle `flightstack sitl` builds
-(sitl.process.build_sim), which compiles the lockstep frame that joins the two halves (`run_frame`
-and the intake around it, ~11 s of CPU with loading the other half from the cache): once, not in each
-of the trial's two vehicles as they start side by side. A warm cache costs one index read. Measured
-cold (docs/architecture.md "The first run and the trial over MAVLink"): the world's half 33-39 s of
-CPU, the controller's 35-44 s, so the two run side by side for about as long.
+the work: one compiles the world's tick (physics, environment, sensors) and the frame's world-only
+callees, the other the controller's compiled path through its typed API (intake, estimator, outer
+step, thrust loops, load-cell checks, the FC gyro and ESC intake). Then one of them compiles what
+joins the two halves, from their cache: the lockstep frame (`run_frame` and its intake) and the SITL
+mocap input's intake (`deliver_gated`), the only compiled entries of a vehicle (sitl.process.build_sim)
+besides the World's and the controller's own; once, not in each of the trial's two vehicles as they
+start side by side. A warm cache costs one index read. Measured cold (bench/coldstart.py;
+docs/architecture.md "The first run and the trial over MAVLink"): the halves ~30 s of CPU each,
+within a few per cent of each other, the join ~6 s.
 """
 
 from __future__ import annotations
@@ -40,18 +41,24 @@ def warm() -> bool:
 
 
 def _world() -> None:
-    from sitl.world import World
+    """The world's tick (physics, environment, sensors: World's tare runs it) and the world's own
+    parts of the frame: the FC gyro / ESC switch, the rings' visibility and the SITL's mocap checks."""
+    from sitl.lockstep import _visible_end
+    from sitl.mocap_accept import G_LEN, accept
+    from sitl.world import World, fast_sensors_on, set_fast_sensors
 
     world = World("quad", seed=1)
-    world.advance(20, np.full(world.n_rotors, 0.5))
-    world.sync()
-    world.poll_imu(), world.poll_mocap(), world.poll_power(), world.poll_loadcell()
+    k, rings = world.kernel, world.kernel_arrays
+    set_fast_sensors(k, not fast_sensors_on(k), 0)
+    _visible_end(rings["imu_r"], rings["imu_s"], 0, 0)
+    accept(np.zeros(G_LEN), world.mocap.ring[0], np.zeros((3, 3)))  # the filter's state (3, 3): a row per NED axis
 
 
 def _controller() -> None:
     from flightstack.controller import FlightController
     from flightstack.params.defs import make_param_table
-    from flightstack.types import ImuSample, LoadCellSample, MocapSample, PositionSetpoint, PowerSample
+    from flightstack.types import (EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PositionSetpoint,
+                                   PowerSample)
 
     fc = FlightController("quad", make_param_table("quad"))
     fc.set_position_setpoint(PositionSetpoint(0, (0.0, 0.0, -1.0)))
@@ -60,20 +67,33 @@ def _controller() -> None:
     fc.on_mocap(MocapSample(900, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)))
     fc.on_power(PowerSample(1_000, 11.1, 1.0))
     fc.on_loadcell(LoadCellSample(1_000, (1.0,) * 4, (True,) * 4))
+    fc.on_gyro(GyroSample(1_000, (0.0, 0.0, 0.0)))  # the frame's FC gyro / ESC intake (deliver_fast's callees)
+    fc.on_esc(EscSample(1_000, (1000.0,) * 4, (1.0,) * 4, (11.1,) * 4))
     fc.outer_step(10_000)
     fc.thrust_step(10_000)
     fc.loadcell_verdicts()  # the typed API runs the one frame's stages (flightstack/frame.py), as the lockstep does
 
 
 def _frame() -> None:
-    from sitl.process import build_sim
+    """The frame that joins the two halves, from their cache: run_frame with its intake inside
+    (deliver, deliver_fast), then the SITL's mocap input's intake (deliver_gated with its state), as
+    sitl.process.build_sim's vehicle calls it: one after the other, as numba's cache index of a
+    function (deliver_gated's two) is not safe to write from two processes at once."""
+    from flightstack.controller import FlightController
+    from flightstack.params.defs import make_param_table
+    from sitl.lockstep import Lockstep, deliver_gated
+    from sitl.mocap_accept import G_LEN
+    from sitl.world import World
 
-    sim = build_sim("quad", 1, [])  # no links, no logs: the frame's compiled path as a vehicle runs it
-    for _ in range(3):
-        sim.step()
+    world, fc = World("quad", seed=1), FlightController("quad", make_param_table("quad"))
+    Lockstep(world, fc).step_frame()  # no supervisor, no mocap input: run_frame(..., intake=True)
+    deliver_gated(world.kernel, fc.frame, world.t_us, np.zeros(G_LEN))
 
 
-PARTS = (_world, _controller, _frame)  # the order bench/coldstart.py --compiles runs them in
+# on two processes: the halves side by side, then what joins them, from their cache (all of it needs
+# both); bench/coldstart.py --compiles runs the parts in this order in one process
+STAGES = ((_world, _controller), (_frame,))
+PARTS = tuple(part for stage in STAGES for part in stage)
 
 
 def _timed(part) -> tuple[str, float, float, float]:
@@ -93,8 +113,7 @@ def ensure(progress: bool = True) -> float:
               "runs) on 2 processes, 60-90 s of CPU, about 45 s on 2 free cores...", file=sys.stderr, flush=True)
     # spawned, not forked: a fork of this process, whose pool threads already run, can start deadlocked
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
-        parts = [f.result() for f in [pool.submit(_timed, _world), pool.submit(_timed, _controller)]]
-        parts.append(pool.submit(_timed, _frame).result())  # after both: it loads their halves from the cache
+        parts = [f.result() for stage in STAGES for f in [pool.submit(_timed, part) for part in stage]]
     took = time.perf_counter() - t0
     if progress:
         each = ", ".join(f"{name} {cpu:.1f} s CPU in {t1 - t0:.1f}-{t2 - t0:.1f} s" for name, t1, t2, cpu in parts)

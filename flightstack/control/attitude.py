@@ -15,12 +15,12 @@ from flightstack.control.pid import PidGains, pid_step
 from flightstack.types import Vec3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def wrap_pi(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def attitude_step(
     setpoint: Vec3,
     angles: Vec3,

@@ -20,7 +20,7 @@ class PidGains(NamedTuple):
     imax: float  # integrator clamp, output units
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def pid_step(error: float, rate: float, integ: float, g: PidGains, dt: float, hold: bool) -> tuple[float, float]:
     """(output, new integrator). `rate` is d(measurement)/dt minus any set-point rate; `hold` freezes
     the integrator (the actuator downstream is saturated), which is how wind-up is prevented."""

@@ -41,7 +41,7 @@ class PositionOutput(NamedTuple):
     thrust_limited: bool  # ... and the z integrator
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def position_step(
     sp_pos: Vec3,
     sp_vel: Vec3,
