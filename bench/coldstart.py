@@ -5,6 +5,7 @@
                                             numba caches, time the first trial (wall, CPU of every
                                             process, the precompile's own line), then the second
                                             (warm); the load average around each
+    python bench/coldstart.py --precompile [TREE ...]  the same for the precompile alone, cold
     python bench/coldstart.py --compiles [PART ...]  instead: the precompile's parts in this process one
                                             after the other from a cold cache, numba's compile
                                             events per function: every specialisation's own
@@ -37,15 +38,17 @@ def clear(tree: Path) -> int:
     return len(files)
 
 
-def trial(tree: Path) -> tuple[float, float, str]:
-    """Wall and CPU seconds (every process the trial started) of one trial; the precompile's line."""
+def trial(tree: Path, only_compile: bool = False) -> tuple[float, float, str]:
+    """Wall and CPU seconds (every process the trial started) of one trial, or of its precompile
+    alone; the precompile's line."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     env.pop("NUMBA_CACHE_DIR", None)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     with tempfile.TemporaryDirectory() as out:
+        args = (["-c", "from mission import precompile; precompile.ensure()"] if only_compile else
+                ["-m", "flightstack", "trial", "hover-over-fan", "--out", out])
         t0 = time.perf_counter()
-        done = subprocess.run([sys.executable, "-m", "flightstack", "trial", "hover-over-fan", "--out", out],
-                              cwd=tree, env=env, capture_output=True, text=True, check=True)
+        done = subprocess.run([sys.executable, *args], cwd=tree, env=env, capture_output=True, text=True, check=True)
         wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
@@ -57,13 +60,15 @@ def load() -> str:
     return "%.1f" % os.getloadavg()[0]
 
 
-def timings(trees: list[Path]) -> None:
+def timings(trees: list[Path], only_compile: bool) -> None:
     for tree in trees:
         n = clear(tree)
         l0 = load()
-        wall, cpu, line = trial(tree)
+        wall, cpu, line = trial(tree, only_compile)
         print(f"{tree}: cold ({n} cache files deleted) {wall:.1f} s wall, {cpu:.1f} s CPU, load {l0}-{load()}; {line}",
               flush=True)
+        if only_compile:
+            continue
         l0 = load()
         wall, cpu, _ = trial(tree)
         print(f"{tree}: warm {wall:.1f} s wall, {cpu:.1f} s CPU, load {l0}-{load()}", flush=True)
@@ -122,12 +127,13 @@ def main() -> None:
     ap.add_argument("trees", nargs="*", type=Path)
     ap.add_argument("--compiles", nargs="*", metavar="PART",
                     help="the precompile's parts (world, controller, frame; default all), in this order")
+    ap.add_argument("--precompile", action="store_true", help="time the precompile alone (cold), not the trial")
     ap.add_argument("--top", type=int, default=25, help="with --compiles: how many of the largest to list")
     a = ap.parse_args()
     if a.compiles is not None:
         compiles(a.compiles, a.top)
     else:
-        timings([t.resolve() for t in a.trees] or [Path(__file__).resolve().parents[1]])
+        timings([t.resolve() for t in a.trees] or [Path(__file__).resolve().parents[1]], a.precompile)
 
 
 if __name__ == "__main__":

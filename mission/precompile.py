@@ -43,7 +43,7 @@ def warm() -> bool:
 def _world() -> None:
     """The world's tick (physics, environment, sensors: World's tare runs it) and the world's own
     parts of the frame: the FC gyro / ESC switch, the rings' visibility and the SITL's mocap checks."""
-    from sitl.lockstep import _visible_end
+    from sitl.lockstep import _visible_end  # the intakes' first callee: compiled here, not by both of them
     from sitl.mocap_accept import G_LEN, accept
     from sitl.world import World, fast_sensors_on, set_fast_sensors
 
@@ -55,6 +55,8 @@ def _world() -> None:
 
 
 def _controller() -> None:
+    """The controller's compiled path through its typed API: intake, estimator, outer step, thrust
+    loops, load-cell checks, and the FC gyro / ESC intake."""
     from flightstack.controller import FlightController
     from flightstack.params.defs import make_param_table
     from flightstack.types import (EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PositionSetpoint,
@@ -110,7 +112,7 @@ def ensure(progress: bool = True) -> float:
     t0 = time.perf_counter()
     if progress:
         print("first run on this machine: compiling the simulation and the flight stack (numba, cached for later "
-              "runs) on 2 processes, 60-90 s of CPU, about 45 s on 2 free cores...", file=sys.stderr, flush=True)
+              "runs) on 2 processes, 65-80 s of CPU, about 40 s on 2 free cores...", file=sys.stderr, flush=True)
     # spawned, not forked: a fork of this process, whose pool threads already run, can start deadlocked
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
         parts = [f.result() for stage in STAGES for f in [pool.submit(_timed, part) for part in stage]]

@@ -1,0 +1,28 @@
+"""mission.precompile's parts call the compiled entries they name with arguments those accept: run as
+Python (NUMBA_DISABLE_JIT=1, set before numba's import, so in a child process), each part goes
+through without an error, and the stages hold every part once, the join after both halves."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+from mission import precompile
+
+
+def test_the_join_runs_after_both_halves_and_every_part_once():
+    halves, join = precompile.STAGES
+    assert {p.__name__ for p in halves} == {"_world", "_controller"}
+    assert [p.__name__ for p in join] == ["_frame"]
+    assert len(set(precompile.PARTS)) == len(precompile.PARTS) == 3
+
+
+def test_each_part_runs_its_entries_as_python():
+    code = ("from mission import precompile\n"
+            "for part in precompile.PARTS:\n"
+            "    print(precompile._timed(part)[0])\n")
+    done = subprocess.run([sys.executable, "-c", code], env={**os.environ, "NUMBA_DISABLE_JIT": "1"},
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["world", "controller", "frame"]
