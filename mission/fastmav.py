@@ -8,11 +8,16 @@ with the message's CRC extra, computed by binascii: flightstack.mavlink.codec.x2
 `HotMessage` that answers what a pymavlink message would (get_type, get_srcSystem, the fields).
 Every other packet, a signed one, or bytes that do not frame go to pymavlink's parser as they are,
 so the results are the same message for message (tests/mission/test_fastmav.py).
+
+Each sender's MAVLink sequence number (one byte, +1 a packet on a link) is followed over every
+packet that decodes: a jump is a message lost on the way (a dropped datagram, a corrupted packet),
+counted in `lost` with the first one kept in `gap`, so a station can refuse a record with holes.
 """
 
 from __future__ import annotations
 
 import struct
+from dataclasses import dataclass
 
 from flightstack.mavlink.codec import x25
 from mission.mavlink2 import mavutil
@@ -55,11 +60,42 @@ HOT = {c.id: _layout(c) for c in (MAV.MAVLink_attitude_message, MAV.MAVLink_loca
                                   MAV.MAVLink_named_value_float_message, MAV.MAVLink_position_target_local_ned_message)}
 
 
+@dataclass(frozen=True)
+class Gap:
+    """A hole in a sender's sequence: `got` came where `expected` should have."""
+
+    system: int
+    component: int
+    expected: int
+    got: int
+
+    @property
+    def missing(self) -> int:
+        return (self.got - self.expected) % 256
+
+    def __str__(self) -> str:
+        return (f"{self.missing} MAVLink message(s) from {self.system}/{self.component} never arrived "
+                f"(sequence {self.got} came after {(self.expected - 1) % 256})")
+
+
 class Decoder:
     """Datagrams in, messages out; `fallback` is a pymavlink MAVLink parser (the connection's)."""
 
     def __init__(self, fallback) -> None:
         self.fallback = fallback
+        self._next: dict[int, int] = {}  # system << 8 | component -> the sequence number expected next
+        self.lost = 0  # messages missing from the senders' sequences, all senders together
+        self.gap: Gap | None = None  # the first hole
+
+    def _see(self, system: int, component: int, seq: int) -> None:
+        """A packet that decoded: its sender's sequence number against the one expected."""
+        sender = system << 8 | component
+        expected = self._next.get(sender, seq)
+        if seq != expected:
+            self.lost += (seq - expected) % 256
+            if self.gap is None:
+                self.gap = Gap(system, component, expected, seq)
+        self._next[sender] = (seq + 1) & 255
 
     def datagram(self, data: bytes) -> list:
         out = []
@@ -68,7 +104,7 @@ class Decoder:
             if n - k < _HEADER_LEN + 2 or data[k] != _MAGIC:
                 out.extend(self._slow(data[k:]))
                 break
-            _, length, incompat, _, _, system, component, low, high = _HEADER.unpack_from(data, k)
+            _, length, incompat, _, seq, system, component, low, high = _HEADER.unpack_from(data, k)
             end = k + _HEADER_LEN + length + 2 + (MAV.MAVLINK_SIGNATURE_BLOCK_LEN if incompat & 1 else 0)
             if end > n:
                 out.extend(self._slow(data[k:]))
@@ -76,7 +112,11 @@ class Decoder:
             packet = data[k:end]
             layout = HOT.get(low | high << 16)
             message = self._hot(packet, length, system, component, layout) if layout and not incompat else None
-            out.extend((message,) if message is not None else self._slow(packet))
+            if message is None:
+                out.extend(self._slow(packet))
+            else:
+                self._see(system, component, seq)
+                out.append(message)
             k = end
         return out
 
@@ -105,4 +145,6 @@ class Decoder:
             got = []
         parser.buf, parser.buf_index = bytearray(), 0  # a datagram carries whole frames: drop a cut-off one
         parser.expected_length = MAV.HEADER_LEN_V1 + 2
+        for m in got:
+            self._see(m.get_srcSystem(), m.get_srcComponent(), m.get_seq())
         return got

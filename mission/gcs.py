@@ -5,6 +5,12 @@ for another: each one is written to the tlog (when recording), fed to the teleme
 passed to the registered hooks. On UDP the datagrams are decoded by mission.fastmav (the 100 Hz
 telemetry without pymavlink's byte-by-byte parser, everything else with it). Timeouts are wall-clock guards only; what is measured comes from
 the vehicle's own time stamps.
+
+For a record that must be whole (a trial's), two options: `lossless` fails the next wait with
+GcsError as soon as the vehicle's MAVLink sequence numbers show a message that never arrived, and
+`ack_us` echoes the vehicle's time stamps back in a TIMESYNC (tc1 the station's clock, ts1 the
+vehicle time it has read up to) each time they advance that much: a `flightstack sitl` started
+with SIM_ACK_LEAD runs no further ahead of that echo, so it never sends more than the socket holds.
 """
 
 from __future__ import annotations
@@ -46,7 +52,7 @@ def mission_item_int(item: MissionItem, target_system: int, target_component: in
 class GroundStation:
     """Over a pymavlink connection (UDP, or anything that quacks like one)."""
 
-    def __init__(self, conn, tlog_path: str | None = None) -> None:
+    def __init__(self, conn, tlog_path: str | None = None, lossless: bool = False, ack_us: int | None = None) -> None:
         self.conn = conn
         # pymavlink's own logfile is not written by its UDP links: record here, in the tlog format
         self.tlog = open(tlog_path, "wb") if tlog_path is not None else None
@@ -59,10 +65,17 @@ class GroundStation:
         self._last_beat: int | None = None
         self._decoder = Decoder(conn.mav) if isinstance(conn, mavutil.mavudp) else None
         self._queue: deque = deque()  # decoded, not yet handled
+        if lossless and self._decoder is None:
+            raise ValueError("a lossless ground station follows the sequence numbers of a UDP link (udpin:/udpout:)")
+        self.lossless = lossless
+        self.ack_us = ack_us
+        self.acked_us: int | None = None  # the vehicle time last echoed
 
     @classmethod
-    def open(cls, url: str, tlog_path: str | None = None) -> "GroundStation":
-        return cls(mavutil.mavlink_connection(url, source_system=GCS_SYSTEM, source_component=GCS_COMPONENT), tlog_path)
+    def open(cls, url: str, tlog_path: str | None = None, **options) -> "GroundStation":
+        """`options`: `lossless`, `ack_us` (see the module's text)."""
+        conn = mavutil.mavlink_connection(url, source_system=GCS_SYSTEM, source_component=GCS_COMPONENT)
+        return cls(conn, tlog_path, **options)
 
     def close(self) -> None:
         self.conn.close()
@@ -87,13 +100,33 @@ class GroundStation:
         for hook in self.hooks:
             hook(m)
 
+    def _t_us(self) -> int:
+        """The latest vehicle time read (0 before connecting)."""
+        return self.collector.last_t_us if self.collector is not None else 0
+
     def _beat(self) -> None:
         # a GCS heartbeat every second of vehicle time keeps its GCS-loss failsafe quiet, however
         # fast the vehicle's clock runs
-        now = self.collector.last_t_us if self.collector is not None else 0
+        now = self._t_us()
         if self._last_beat is None or now - self._last_beat >= 1_000_000 or now < self._last_beat:
             self._last_beat = now
             self.conn.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+
+    def _ack(self, again: bool = False) -> None:
+        """With `ack_us`: the vehicle time read up to, echoed once it has advanced `ack_us` since the
+        last echo (or `again`: the link went silent, and an echo lost would hold the vehicle)."""
+        if self.ack_us is None or self.collector is None:
+            return
+        now = self.collector.last_t_us
+        if again or self.acked_us is None or now - self.acked_us >= self.ack_us:
+            self.acked_us = now
+            self.conn.mav.timesync_send(time.monotonic_ns(), now * 1000)
+
+    def _check_whole(self, what: str) -> None:
+        if self.lossless and self._decoder.lost:
+            raise GcsError(f"telemetry lost while waiting for {what}: {self._decoder.gap}, {self._decoder.lost} "
+                           f"message(s) in all by simulated time {self._t_us() * 1e-6:.2f} s; "
+                           f"a record with holes is not measured")
 
     def wait(self, predicate: Callable, timeout: float, what: str, resend: Callable[[], None] | None = None):
         """The first received message for which predicate(msg) is true, or GcsError after `timeout` s.
@@ -107,13 +140,17 @@ class GroundStation:
         deadline, heard = now + timeout, now
         while True:
             self._beat()
+            self._ack()
             now = time.monotonic()
             if now >= deadline:
                 raise GcsError(f"no answer within {timeout:g} s while waiting for {what}")
-            if resend is not None and now - heard >= RESEND_S:
-                resend()
+            if now - heard >= RESEND_S:
+                if resend is not None:
+                    resend()
+                self._ack(again=True)
                 heard = now
             batch = self._receive(min(deadline - now, 0.2))
+            self._check_whole(what)
             if not batch:
                 continue
             heard = time.monotonic()

@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 # parameters the trial script itself drives: a --set of them would be overwritten or break the timeline
-SCRIPT_PARAMS = ("TFB_ENABLE", "SIM_HOLD_AT", "SIM_FAN_SEQ", "SIM_PLATE_SEQ", "SIM_FAN_POS", "SIM_FAN_THR")
+SCRIPT_PARAMS = ("TFB_ENABLE", "SIM_HOLD_AT", "SIM_ACK_LEAD", "SIM_FAN_SEQ", "SIM_PLATE_SEQ", "SIM_FAN_POS", "SIM_FAN_THR")
 # the open-loop trial pins the thrust loop's output to its fixed command with these
 OPEN_LOOP_PARAMS = ("TFB_OUT_MIN", "TFB_OUT_MAX")
 

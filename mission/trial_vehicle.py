@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from mission import child, events
+from mission import child, events, script
 from mission.gcs import MAV, GcsError, GroundStation
 from mission.protocols import Protocol
 from mission.record import Record, Series
@@ -39,6 +39,13 @@ UNUSED = ("ATTITUDE_QUATERNION", "GLOBAL_POSITION_INT", "VFR_HUD", "SYS_STATUS",
 # TEL_ROTOR_SET bit 0): TGT<i> and MOT<i> were two of the five telemetry messages a frame
 TRIAL_PARAMS = {"TEL_ROTOR_SET": 1}
 RECV_BUFFER_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
+# Flow control (the SITL's SIM_ACK_LEAD): the vehicle runs at most ACK_LEAD_S of simulated time
+# ahead of the time stamp the station last echoed, which it echoes every ACK_EVERY_US of telemetry
+# read. Chosen: 5 s is 0.1 s of the station's stalls at SITL_SPEED before the vehicle waits, and
+# ~100 datagrams (~0.25 MB of the kernel's memory, measured: docs/architecture.md) of the 8 MB
+# receive buffer; an echo every 0.5 s is ~100 small messages a wall second at 50x.
+ACK_LEAD_S = 5.0
+ACK_EVERY_US = 500_000
 STARTUP_TIMEOUT_S = 120.0  # guard: the first start compiles (or loads) the numba cache
 STEP_TIMEOUT_S = 300.0  # guard for any one wait on simulated time
 
@@ -143,8 +150,11 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, worl
     """A `flightstack sitl` process of the trial's vehicle, sending to a free loopback port; the
     vehicle's own logs (.tlog of every message, .ulg of every loop signal) go to `log_dir`. The
     world's overrides go on its command line (`--set`), a locked rig as `--lock-level`.
-    mocap "natnet": its position comes only through its NatNet server and a `flightstack mocap-bridge`."""
-    gs = GroundStation.open("udpin:127.0.0.1:0")
+    mocap "natnet": its position comes only through its NatNet server and a `flightstack mocap-bridge`.
+    Also on its command line: the script's first hold (the vehicle holds at ARM_AT_US however late
+    the station's own SIM_HOLD_AT comes) and the flow control, from its first frame; the station
+    fails any wait once a message is missing from the vehicle's sequence."""
+    gs = GroundStation.open("udpin:127.0.0.1:0", lossless=True, ack_us=ACK_EVERY_US)
     # 100 Hz telemetry from a SITL many times faster than real time comes in bursts that overflow
     # the default socket buffer (~200 kB, a few hundred datagrams): dropped acks cost a resend
     gs.conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECV_BUFFER_BYTES)
@@ -154,6 +164,7 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, worl
     cmd, env = child.flightstack(
         "sitl", "--vehicle", protocol.vehicle, "--seed", str(seed), "--speed", str(speed),
         "--mavlink", f"udpout:127.0.0.1:{port}", "--log-dir", log_dir,
+        "--param", f"{script.HOLD}={script.ARM_AT_US * 1e-6:g}", "--param", f"SIM_ACK_LEAD={ACK_LEAD_S:g}",
         *world.cli(), *(["--lock-level"] if protocol.lock_level else []), *(chain[0] if chain else ()))
     proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr)
     bridge = None

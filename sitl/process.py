@@ -18,6 +18,9 @@ SIM_HOLD_AT=T holds the simulation once its clock reaches T (rounded to a whole 
 runs, the links are still read and answered, so a ground station's commands all take effect at
 that one instant, whatever the wall clock did; setting it to 0 or to a later time runs on. This is
 what makes a trial over MAVLink meet exactly the instants of the in-process (`--direct`) one.
+SIM_ACK_LEAD=T is flow control for a ground station that must read everything (a trial's): the
+clock waits, links served, while it is T s ahead of the newest time stamp the station echoed
+(Endpoint.acked_us), so no more than T s of telemetry is ever on the way to it.
 """
 
 from __future__ import annotations
@@ -69,6 +72,8 @@ def sim_params(vehicle: str) -> tuple[ParamDef, ...]:
         ParamDef("SIM_WIND_DIR", _F, "deg", 0.0, 360.0, 0.0, "direction the wind blows from (compass)"),
         ParamDef("SIM_WIND_TURB", _F, "m/s", 0.0, 10.0, 0.0, "Dryden gust intensity (sigma of the along-wind gust)"),
         ParamDef("SIM_HOLD_AT", _F, "s", 0.0, 1e6, 0.0, "hold simulated time here (0: run); links are still served"),
+        ParamDef("SIM_ACK_LEAD", _F, "s", 0.0, 1e6, 0.0,
+                 "T > 0: run at most T s ahead of the time stamp a ground station last echoed in a TIMESYNC (0: off)"),
     ) + FAULT_PARAMS
 
 
@@ -221,7 +226,9 @@ class Sitl:
         self.stop_requested = False
         self.stop_reason = "--duration"  # or the signal's name
         self._hold_us: int | None = None  # SIM_HOLD_AT as the frame it holds at (None: runs), read every frame
+        self._lead_us: int | None = None  # SIM_ACK_LEAD (None: off)
         self._on_param("SIM_HOLD_AT", params["SIM_HOLD_AT"])
+        self._on_param("SIM_ACK_LEAD", params["SIM_ACK_LEAD"])
         params.subscribe(self._on_param)
 
     @staticmethod
@@ -259,10 +266,17 @@ class Sitl:
     def _on_param(self, name: str, value) -> None:
         if name == "SIM_HOLD_AT":
             self._hold_us = round(value * 1e6 / FRAME_US) * FRAME_US if value > 0.0 else None
+        elif name == "SIM_ACK_LEAD":
+            self._lead_us = round(value * 1e6) if value > 0.0 else None
 
     @property
     def held(self) -> bool:
         return self._hold_us is not None and self.world.t_us >= self._hold_us
+
+    @property
+    def ahead(self) -> bool:
+        """SIM_ACK_LEAD ahead of the ground station's echo: the clock waits for it."""
+        return self._lead_us is not None and self.world.t_us - self.endpoint.acked_us >= self._lead_us
 
     def step(self, flush: bool = True) -> None:
         """One frame: mocap in, links read, commander, controller, world; then telemetry and logs.
@@ -277,6 +291,9 @@ class Sitl:
                 ep.params.pump(ep.broadcast)
                 ep.broadcast(ep.builder.heartbeat(t0))
                 ep.flush()
+            return
+        if self.ahead:
+            self.endpoint.poll(t0)  # only the links: the echo, and answers to anything else
             return
         if self.log is not None:
             self.log.now_us = t0
@@ -369,7 +386,7 @@ class Sitl:
                 self.step(flush=queued >= OUTPUT_FRAMES)
                 if queued >= OUTPUT_FRAMES:
                     queued = 0
-                if self.held:
+                if self.held or self.ahead:
                     self.flush()  # nothing waits while the vehicle does (cheap: no call when empty)
                     queued = 0
                     time.sleep(HOLD_POLL_S)

@@ -74,6 +74,9 @@ class Endpoint:
         self.fc = fc
         self.tlog = tlog
         self.t_us = 0
+        # the newest of our own time stamps a ground station echoed (a TIMESYNC response with it as
+        # ts1): what it has read up to, for a SITL's flow control (SIM_ACK_LEAD)
+        self.acked_us = 0
         self.handler_errors = 0
         self.streams = Streams()
         self.rc = RcInput(commander)
@@ -312,6 +315,8 @@ class Endpoint:
     def _timesync(self, msg, reply) -> None:
         if msg.tc1 == 0:  # a request: answer with our (simulated) time in ns
             reply(mav.MAVLink_timesync_message(self.t_us * 1000, msg.ts1))
+        elif 0 <= msg.ts1 // 1000 <= self.t_us:  # a response echoing one of our time stamps: read up to there
+            self.acked_us = max(self.acked_us, msg.ts1 // 1000)
 
     def _ftp(self, msg, reply) -> None:
         """No MAVLink FTP here: NAK every request so MAVProxy falls back to the parameter protocol."""
