@@ -31,3 +31,52 @@ def test_the_messages_after_the_awaited_one_are_kept_for_the_next_wait():
             gs.close()
     assert text.text == "one" and later.time_boot_ms == 20 and last.time_boot_ms == 30
     assert seen == [("HEARTBEAT", None), ("ATTITUDE", 10), ("STATUSTEXT", None), ("ATTITUDE", 20), ("ATTITUDE", 30)]
+
+
+def test_the_station_echoes_the_vehicle_time_it_has_read_once_it_has_advanced_ack_us():
+    gs = GroundStation.open("udpin:127.0.0.1:0", ack_us=200_000)
+    vehicle = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
+
+    def datagram(*msgs) -> bytes:
+        out = b""
+        for m in msgs:
+            out += m.pack(vehicle)
+            vehicle.seq = (vehicle.seq + 1) % 256
+        return out
+
+    def attitudes(first_ms: int, last_ms: int) -> list:
+        return [MAV.MAVLink_attitude_message(t, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) for t in range(first_ms, last_ms + 1, 10)]
+
+    def echoes() -> list[int]:
+        """The ts1 of every TIMESYNC response the station has sent so far (us)."""
+        rx.settimeout(0.05)
+        out = []
+        try:
+            while True:
+                for m in MAV.MAVLink(None).parse_buffer(rx.recv(65535)) or ():
+                    if m.get_type() == "TIMESYNC" and m.tc1 != 0:
+                        out.append(m.ts1 // 1000)
+        except socket.timeout:
+            return out
+
+    heartbeat = MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_QUADROTOR, MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 3, 3)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as rx:
+        station = gs.conn.port.getsockname()
+        try:
+            rx.sendto(datagram(heartbeat), station)
+            gs.connect(5.0)
+            rx.sendto(datagram(*attitudes(0, 150)), station)
+            gs.pump(lambda: gs.collector.last_t_us >= 150_000, 5.0, "150 ms")
+            rx.sendto(datagram(*attitudes(160, 300)), station)
+            gs.pump(lambda: gs.collector.last_t_us >= 300_000, 5.0, "300 ms")
+            rx.sendto(datagram(*attitudes(310, 400)), station)
+            gs.pump(lambda: gs.collector.last_t_us >= 400_000, 5.0, "400 ms")
+            rx.sendto(datagram(*attitudes(410, 700)), station)
+            gs.pump(lambda: gs.collector.last_t_us >= 700_000, 5.0, "700 ms")
+            rx.sendto(datagram(heartbeat), station)
+            gs.wait(lambda m: True, 5.0, "a heartbeat")  # one more wait: it echoes what it read
+        finally:
+            gs.close()
+        # the first wait after connecting echoes 0; then each wait's first turn echoes the time read
+        # once it is 200 ms past the last echo: 150 is not, 300 is, 400 is not, 700 is
+        assert echoes() == [0, 300_000, 700_000]
