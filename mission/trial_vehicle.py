@@ -42,8 +42,8 @@ RECV_BUFFER_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 # Flow control (the SITL's SIM_ACK_LEAD): the vehicle runs at most ACK_LEAD_S of simulated time
 # ahead of the time stamp the station last echoed, which it echoes every ACK_EVERY_US of telemetry
 # read. Chosen: 5 s is 0.1 s of the station's stalls at SITL_SPEED before the vehicle waits, and
-# ~100 datagrams (~0.25 MB of the kernel's memory, measured: docs/architecture.md) of the 8 MB
-# receive buffer; an echo every 0.5 s is ~100 small messages a wall second at 50x.
+# ~95 kB of the kernel's receive queue (measured, /proc/net/udp: docs/architecture.md) of the
+# 8 MB it may hold; an echo every 0.5 s is ~100 small messages a wall second at 50x.
 ACK_LEAD_S = 5.0
 ACK_EVERY_US = 500_000
 STARTUP_TIMEOUT_S = 120.0  # guard: the first start compiles (or loads) the numba cache
