@@ -18,6 +18,7 @@ import pytest
 from flightstack.commander.geo import GeoOrigin
 from flightstack.commander.params import COMMANDER_PARAMS
 from mavlink_harness import STARTUP_S, free_port, read_tlog
+from sitl.process import make_params
 
 pytest.importorskip("MAVProxy")
 MODULES = "param,wp,mode,arm,cmdlong,misc,fence,rally,signing,log,rc"
@@ -107,11 +108,12 @@ def mavproxy(sitl, gcs, tmp_path):
 def test_mavproxy_params_guided_takeoff_auto_mission_edits_and_sticks(mavproxy, gcs):
     mp, proc = mavproxy
     mp.expect("online system 1", STARTUP_S)
-    # "Received N parameters" within the 5 s the issue allows (a guard: the FTP NAK makes MAVProxy
-    # fall back to PARAM_REQUEST_LIST at once instead of after ~11 s)
-    line = mp.expect("Received", 5.0)
-    n = int(line.split("Received")[1].split()[0])
-    assert n > 50
+    # "Received N parameters": every one of the vehicle's. A guard only: MODULES has no `ftp`, so
+    # MAVProxy asks with PARAM_REQUEST_LIST at once (the FTP NAK that spares its ~11 s FTP timeout is
+    # test_protocol's), and the download's wall time is the two processes' share of a loaded machine
+    # (a 5 s bound here failed once at load 8-9)
+    line = mp.expect("Received", 60.0)
+    assert int(line.split("Received")[1].split()[0]) == len(make_params("quad"))
     assert gcs.wait("GLOBAL_POSITION_INT").lat == pytest.approx(HOME.lat_deg * 1e7, abs=20)  # south of the equator
     mp.send("param set TFB_ENABLE 0")
     for _ in range(50):  # MAVProxy's table takes the vehicle's echo; show it until it has
@@ -194,7 +196,7 @@ def test_mavproxy_needs_the_signing_key(sitl, tmp_path):
         assert not any("Received" in line for line in mp.seen)
         mp.send("signing key correct-horse")  # MAVProxy splits its arguments at spaces
         mp.send("param fetch")
-        mp.expect("Received", 20)
+        mp.expect("Received", 60)  # a guard: the download on a loaded machine
         assert show_param(mp, "TFB_ENABLE") == 1.0
         mp.send("param set TFB_ENABLE 0")  # signed now: accepted
         for _ in range(50):
