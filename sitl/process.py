@@ -282,6 +282,7 @@ class Sitl:
         """One frame: mocap in, links read, commander, controller, world; then telemetry and logs.
         While held (SIM_HOLD_AT), only the links are read and answered (parameter echoes, and a
         heartbeat after any message so a mode change or arming shows without simulated time passing).
+        SIM_ACK_LEAD past the ground station's echo, only the links are read and answered.
         `flush` False: the frame's telemetry and log rows stay queued for `flush` (links send a
         datagram when it is full; answers to what was read leave at once)."""
         t0 = self.endpoint.t_us = self.world.t_us
