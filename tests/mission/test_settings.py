@@ -21,6 +21,7 @@ from sitl.config.loader import parse_assignment
     ("NO_SUCH_PARAM=1", "NO_SUCH_PARAM"),
     ("TFB_ENABLE=0", "sets it itself"),
     ("SIM_HOLD_AT=3", "sets it itself"),
+    ("SIM_ACK_LEAD=0", "sets it itself"),  # the trial's flow control (mission/trial_vehicle.py)
     ("radius=1", "expected <file>.<key>"),
     ("rotor.radius", "expected KEY=VALUE"),
 ])

@@ -7,7 +7,6 @@ from a parameter that might arrive after it. Real `flightstack sitl` processes o
 from __future__ import annotations
 
 import socket
-import struct
 import threading
 
 import pytest
