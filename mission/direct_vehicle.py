@@ -67,6 +67,24 @@ class _Recorder:
             self.target_t.append(t_us)
             self.target.append(commander.setpoint.position)
 
+    def extend(self, q, m: int) -> None:
+        """The samples of m frames a quiet run recorded (sitl/quiet.py QuietFrames: rec, rot, spt)."""
+        rec = q.rec[:m]
+        self.t += rec[:, 0].astype(np.int64).tolist()
+        self.pitch += rec[:, 1].tolist()
+        if self.flight:
+            self.position += map(tuple, rec[:, 2:5].tolist())
+        rows = q.rot[: q.out[2]]
+        if len(rows):
+            n = (rows.shape[1] - 1) // 2
+            self.rotor_t += rows[:, 0].astype(np.int64).tolist()
+            self.thrust += map(tuple, rows[:, 1 : 1 + n].tolist())
+            self.command += map(tuple, rows[:, 1 + n :].tolist())
+        rows = q.spt[: q.out[3]]
+        if self.flight and len(rows):
+            self.target_t += rows[:, 0].astype(np.int64).tolist()
+            self.target += map(tuple, rows[:, 1:].tolist())
+
     @staticmethod
     def series(t: list[int], values: list) -> Series:
         # float32 as on the wire, then back to float64 as a ground station's parser gives it
@@ -76,9 +94,12 @@ class _Recorder:
 class DirectVehicle:
     """mission.script.Vehicle over an in-process `flightstack sitl` composition (sitl.process.build_sim)."""
 
-    def __init__(self, protocol: Protocol, seed: int, world: Settings = Settings(), lock_level: bool | None = None) -> None:
+    def __init__(self, protocol: Protocol, seed: int, world: Settings = Settings(), lock_level: bool | None = None,
+                 quiet: bool = True) -> None:
+        """`quiet` False: every frame through Sitl.step (the reference the quiet runs are held to)."""
         from sitl.environment import FAN_PLACEMENTS
         from sitl.process import build_sim
+        from sitl.quiet import QuietFrames
 
         lock = protocol.lock_level if lock_level is None else lock_level
         self.sim = build_sim(protocol.vehicle, seed, urls=[], overrides=world.world, lock_level=lock, log_dir=None,
@@ -97,6 +118,10 @@ class DirectVehicle:
         ep.on_text = on_text
         self._rec = _Recorder(protocol.flight)
         self._last_beat: int | None = None
+        # frames the SITL's supervisor need not see fly in one compiled call (sitl/quiet.py); the
+        # first frame after a request is always a whole Sitl.step (its texts, its parameter echoes)
+        self._quiet = QuietFrames(self.sim, ROTORS_US, SETPOINT_US) if quiet else None
+        self._asked = True
         if protocol.fan_placement is not None:
             self.set_param("SIM_FAN_POS", FAN_PLACEMENTS.index(protocol.fan_placement))
 
@@ -120,19 +145,42 @@ class DirectVehicle:
             raise GcsError(f"the simulation is held (SIM_HOLD_AT={sim.params['SIM_HOLD_AT']:g} s) at {t * 1e-6:.2f} s")
         sim.step()
         self._rec.frame(sim.world.t_us, sim.fc, sim.commander)
+        self._asked = False
 
-    def _until(self, done, what: str) -> None:
+    def _frames(self, end_us: int) -> None:
+        """At least one frame, at most up to end_us: the quiet ones in one run (sitl/quiet.py), up to
+        the next heartbeat; the frame a run stops at as _frame would fly it."""
+        q, t = self._quiet, self.sim.world.t_us
+        if q is None or self._asked or self._last_beat is None:
+            self._frame()
+            return
+        from sitl.quiet import STOP_AFTER_LOOP, STOP_IN_FRAME, _frames_before
+
+        m, code = q.run(min(_frames_before(end_us, t), _frames_before(self._last_beat + GCS_BEAT_US, t)))
+        if m:
+            self._rec.extend(q, m)
+        if code == STOP_AFTER_LOOP:  # that frame's Python after its loop
+            sim = self.sim
+            sim.lockstep.after_frame()
+            sim.after_frame()
+            self._rec.frame(sim.world.t_us, sim.fc, sim.commander)
+        elif code == STOP_IN_FRAME or not m:
+            self._frame()
+
+    def _until(self, done, what: str, end_us: int | None = None) -> None:
+        """Frames until done() (checked before each; end_us: it holds from then on, not before)."""
         world = self.sim.world
         limit = world.t_us + WAIT_LIMIT_US
         while not done():
             if world.t_us >= limit:
                 raise GcsError(f"{what}: not within {WAIT_LIMIT_US * 1e-6:g} s of simulated time")
-            self._frame()
+            self._frames(limit if end_us is None else min(limit, end_us))
 
     # -- mission.script.Vehicle ------------------------------------------------------------------
     def set_param(self, name: str, value: float) -> None:
         from flightstack.params import ParamError
 
+        self._asked = True
         try:
             self.sim.params.set(name, f32(value))
         except ParamError as e:
@@ -141,6 +189,7 @@ class DirectVehicle:
     def _command(self, what: str, action, *args) -> None:
         from flightstack.commander.commander import CommandRefused
 
+        self._asked = True
         try:
             action(*args)
         except CommandRefused as e:
@@ -162,7 +211,7 @@ class DirectVehicle:
 
     def run_until(self, t_us: int) -> None:
         world = self.sim.world
-        self._until(lambda: world.t_us >= t_us, f"simulated time {t_us * 1e-6:.2f} s")
+        self._until(lambda: world.t_us >= t_us, f"simulated time {t_us * 1e-6:.2f} s", t_us)
 
     def wait_start(self, k: int) -> int:
         found: list[int] = []

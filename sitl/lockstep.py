@@ -252,9 +252,25 @@ class Lockstep:
                 self.supervisor(t, self.fc)
         if not run_frame(w.kernel, self.fc.frame, t, fused):
             raise RuntimeError(_OVERRUN)
+        self.after_frame()
+
+    def after_frame(self) -> None:
+        """A frame's end after its closed loop: counted, the world synced when due (step_frame's
+        tail; sitl/quiet.py runs frames up to here)."""
         self.frames += 1
         if self.frames % SYNC_FRAMES == 0:
-            w.sync()
+            self.world.sync()
+
+    def frames_to_sync(self) -> int:
+        """Frames up to and including the next one that ends with World.sync."""
+        return SYNC_FRAMES - self.frames % SYNC_FRAMES
+
+    def compiled_gated_intake(self):
+        """The controller's compiled intake object (`compiled_intake`) while the next frame's samples
+        go through it, else None."""
+        if self._gated is None or not self._compiled_intake or self.world.delivered_sensors() is None:
+            return None
+        return self._gated
 
     def run_until(self, t_us: int) -> None:
         while self.world.t_us < t_us:

@@ -284,6 +284,11 @@ class Sitl:
         self.lockstep.step_frame()
         if self.natnet is not None:
             self.natnet.after_frame(t0, wall0, self.speed)
+        self.after_frame(flush)
+
+    def after_frame(self, flush: bool = True) -> None:
+        """A frame's end after the lockstep's: load-cell health, then telemetry and logs (`step`'s
+        tail; sitl/quiet.py runs frames up to the lockstep's end)."""
         t = self.world.t_us
         self._loadcell_health()
         if self.log is None:
