@@ -1,0 +1,114 @@
+"""Quiet frames (sitl/quiet.py, flightstack/commander/hold.py) against the frames they stand for:
+the same `--direct` flight flown frame by frame through Sitl.step and with the quiet runs gives
+every recorded sample (each frame's pitch and position, the rotors', the set-points, the texts
+with their times) and the whole state at each of the script's instants and at the end (the
+controller's and the world's arrays, the commander, its health monitors and failsafes, the mocap
+input and gate, the battery, the load-cell reader, the lockstep's frame count) bit for bit.
+
+The script asks for things mid-hold, where a run would be under way: a gain change, a load-cell
+fault (its ADC saturates: the run stops after that frame's loop), a mode change, a frozen mocap
+stream (the intake hands frames over: a run stops inside the frame), a stream that stops (the
+hold ends inside a frame once the mocap is no longer fresh), a battery limit above the bus
+voltage (its timer runs out: a run stops before the frame that sets the verdict) and the landing
+it starts; each lands on the frame it lands on frame by frame."""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+import pytest
+
+from mission import protocols
+from mission.direct_vehicle import DirectVehicle
+from sitl import quiet
+
+# (simulated s, what): requests at the instant run_until reaches
+SCRIPT = [(7.0, ("param", "POS_XY_P", 1.2)), (9.0, ("param", "SIM_LC_FTYPE", 3)), (9.0, ("param", "SIM_LC_FAIL", 2)),
+          (11.5, ("mode", "LOITER")), (13.0, ("param", "SIM_MOCAP_FAIL", 2)), (13.3, ("param", "SIM_MOCAP_FAIL", 0)),
+          (14.0, ("param", "SIM_MOCAP_FAIL", 1)), (14.8, ("param", "SIM_MOCAP_FAIL", 0)),
+          (16.0, ("param", "BATT_LOW_TIMER", 1.5)), (16.0, ("param", "BATT_LOW_VOLT", 20.0)), (19.0, ("mode", "LAND"))]
+
+
+def _state(v: DirectVehicle) -> str:
+    sim = v.sim
+    cmd, ep = sim.commander, sim.endpoint
+    health, gate, b = cmd.health, cmd.health.gate, cmd.health.battery
+    arrays = [a.tobytes() for a in sim.fc.fast] + [a.tobytes() for a in sim.world.kernel_arrays.values()]
+    skip = {"fc", "params", "_p", "health", "failsafes", "executor", "_memo", "_memo_of", "_limits_now", "origin"}
+    commander = {k: x for k, x in vars(cmd).items() if k not in skip}
+    fs = cmd.failsafes
+    rest = (fs.last_gcs_us, fs.last_mocap_us, fs.gcs_lost, fs.mocap_lost, b._t_us, b._current, b._voltage, b._mah, b._below_since, b._reason, health.lc_faults,
+            health.avoiding, health.breached, health.log, tuple(gate.counts), gate._prev_pose, gate._repeats,
+            dict(ep.mocap.last_t_us), ep.builder.innovation, ep.builder.power, ep.t_us, sim._loadcells_seen,
+            sim.world.loadcells.delivery.read, sim.lockstep.frames, sim.world.t_us)
+    return repr((arrays, commander, rest))
+
+
+def _fly(use_quiet: bool, stops: collections.Counter) -> tuple[list[str], object, object]:
+    v = DirectVehicle(protocols.get("hover-over-fan"), seed=3, quiet=use_quiet)
+    states = []
+    try:
+        v.set_param("FS_EKF_ACTION", 0)  # the mocap's loss is announced, not landed on
+        v.set_mode("GUIDED")
+        v.run_until(1_000_000)
+        v.arm()
+        v.takeoff(1.0)
+        for t_s, (kind, *what) in SCRIPT:
+            v.run_until(int(t_s * 1e6))
+            states.append(_state(v))
+            v.set_param(*what) if kind == "param" else v.set_mode(*what)
+        v.wait_disarmed()
+        states.append(_state(v))
+        return states, v.record("thrust", ()), v.motor_commands()
+    finally:
+        v.close()
+
+
+@pytest.fixture(scope="module")
+def flights():
+    stops = collections.Counter()
+    run = quiet.QuietFrames.run
+
+    def counting(self, limit):
+        m, code = run(self, limit)
+        stops["frames"] += m
+        stops[code, m > 0] += 1
+        return m, code
+
+    python = _fly(False, stops)
+    assert not stops
+    quiet.QuietFrames.run = counting
+    try:
+        batched = _fly(True, stops)
+    finally:
+        quiet.QuietFrames.run = run
+    return python, batched, stops
+
+
+def test_quiet_runs_fly_the_frames_of_sitl_step_to_the_bit(flights):
+    (states, rec, mot), (q_states, q_rec, q_mot), _ = flights
+    assert len(q_states) == len(states)
+    first = next((i for i, (a, b) in enumerate(zip(q_states, states)) if a != b), None)
+    assert first is None, f"state differs at the script's step {first}"
+    for name in ("pitch", "thrust", "position", "setpoint"):
+        a, b = getattr(q_rec, name), getattr(rec, name)
+        assert np.array_equal(a.t_us, b.t_us) and a.values.tobytes() == b.values.tobytes(), name
+    assert np.array_equal(q_mot.t_us, mot.t_us) and q_mot.values.tobytes() == mot.values.tobytes()
+    assert q_rec.texts == rec.texts
+    texts = [text for _, text in rec.texts]
+    # the script's events happened (so the comparison covers them): the saturated ADC's bypass, the
+    # frozen stream's rejections, the battery failsafe and its landing
+    assert any("load cell 1 ADC SATURATED" in s for s in texts), texts
+    assert any("EKF failsafe: mocap position lost" in s for s in texts), texts
+    assert any("Battery failsafe" in s for s in texts) and "Landed: disarming" in texts[-1], texts
+
+
+def test_most_frames_fly_quiet_and_every_stop_is_met(flights):
+    (_, rec, _), _, stops = flights
+    frames = len(rec.pitch.t_us)
+    assert stops["frames"] > 0.5 * frames, (stops, frames)
+    # runs stopped by the Python side's work inside a frame and after a frame's loop (besides their
+    # last frames), and before a frame (the battery verdict) after flying some
+    assert stops[quiet.STOP_IN_FRAME, True] >= 1 and stops[quiet.STOP_AFTER_LOOP, True] >= 20, stops
+    assert stops[quiet.STOP_BEFORE, True] >= 1, stops
