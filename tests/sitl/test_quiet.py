@@ -112,3 +112,32 @@ def test_most_frames_fly_quiet_and_every_stop_is_met(flights):
     # last frames), and before a frame (the battery verdict) after flying some
     assert stops[quiet.STOP_IN_FRAME, True] >= 1 and stops[quiet.STOP_AFTER_LOOP, True] >= 20, stops
     assert stops[quiet.STOP_BEFORE, True] >= 1, stops
+
+
+def test_a_new_load_cell_round_with_other_flags_or_codes_ends_a_run_where_sitl_reads_it():
+    """`_after_loop_quiet` against Sitl._loadcell_health's reader (LoadCells.poll_health): with the
+    flags and codes it saw last, it reads the rounds to where poll_health reads them; one flag or
+    code other than those, and it stops with nothing read."""
+    v = DirectVehicle(protocols.get("hover-over-fan"), seed=3)
+    try:
+        sim, qf = v.sim, v._quiet
+        v.run_until(300_000)
+        qf._load(sim.lockstep.compiled_gated_intake())
+        sim.lockstep.step_frame()  # a frame up to the end of its loop: its rounds wait for the reader
+        now, d = sim.world.t_us, sim.world.loadcells.delivery
+        before = d.read
+
+        def after_loop():
+            return quiet._after_loop_quiet(sim.fc.frame, qf.q, *qf._lc, now)
+
+        for index in (quiet.Q_SEEN_FLAGS + 1, quiet.Q_SEEN_CODES + 2, quiet.Q_LC_FAULTS, quiet.Q_FAILED):
+            was = qf.q[index]
+            qf.q[index] = 1.0 - was if index == quiet.Q_SEEN_FLAGS + 1 else 3.0
+            assert not after_loop() and d.read == before, index
+            qf.q[index] = was
+        assert after_loop() and d.read > before
+        read = d.read
+        d.read = before
+        assert sim.world.loadcells.poll_health(now) == sim._loadcells_seen[0] and d.read == read
+    finally:
+        v.close()
