@@ -26,7 +26,9 @@ G_ARMED, G_FUSED, G_LAST_T, G_PREV, G_MAX_AGE_MS, G_GATE_M = 0, 1, 2, 3, 6, 7  #
 G_N, G_POS, G_Q, G_INNOV = 8, 9, 12, 16  # out: frames accepted, the last one's position, q (float32-rounded), innovation
 G_NOW = 19  # in: the endpoint's time (Endpoint.t_us: its input's arrival time, the frame's start in Sitl.step)
 G_RANGE_M, G_FOREIGN_US = 20, 21  # in: the input's position range (m) and the age from which a stamp is another clock's (us)
-G_LEN = 22
+G_JUDGE = 22  # in: 1 if the gate judges jumps against the estimate (the quad; a rig's frames are judged as on the ground)
+G_PREV_Q = 23  # in and out: the last pose's unit quaternion (with G_PREV its position: MocapGate._prev_pose)
+G_LEN = 27
 DONE, STOPPED, OVERRUN = 0, 1, -1
 
 
@@ -54,10 +56,12 @@ def accept(g, row, kx):
         return False  # another clock's stamp, or late: the input stamps or drops it
     if stamp <= g[G_LAST_T]:
         return False
-    if x == g[G_PREV] and y == g[G_PREV + 1] and z == g[G_PREV + 2]:
-        return False  # maybe a repeated pose (the frozen check counts repeats)
+    uw, ux, uy, uz = qw / norm, qx / norm, qy / norm, qz / norm  # MocapInput.take's unit quaternion
+    if (x == g[G_PREV] and y == g[G_PREV + 1] and z == g[G_PREV + 2] and uw == g[G_PREV_Q] and ux == g[G_PREV_Q + 1]
+            and uy == g[G_PREV_Q + 2] and uz == g[G_PREV_Q + 3]):
+        return False  # a repeated pose (the frozen check counts repeats)
     px, py, pz = kx[0, 0], kx[1, 0], kx[2, 0]
-    if g[G_ARMED] > 0.5 and g[G_FUSED] > 0.5:  # the gate is armed
+    if g[G_ARMED] > 0.5 and g[G_FUSED] > 0.5 and g[G_JUDGE] > 0.5:  # the gate is armed
         vx, vy, vz = kx[0, 1], kx[1, 1], kx[2, 1]
         slack = math.sqrt(vx * vx + vy * vy + vz * vz) * max(0.0, (now_us - stamp) * 1e-6)
         dx, dy, dz = x - px, y - py, z - pz
@@ -67,6 +71,7 @@ def accept(g, row, kx):
     g[G_Q], g[G_Q + 1], g[G_Q + 2], g[G_Q + 3] = qw, qx, qy, qz
     g[G_INNOV], g[G_INNOV + 1], g[G_INNOV + 2] = x - px, y - py, z - pz
     g[G_PREV], g[G_PREV + 1], g[G_PREV + 2] = x, y, z
+    g[G_PREV_Q], g[G_PREV_Q + 1], g[G_PREV_Q + 2], g[G_PREV_Q + 3] = uw, ux, uy, uz
     g[G_LAST_T] = stamp
     g[G_FUSED] = 1.0
     g[G_N] += 1.0

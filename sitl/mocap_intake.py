@@ -32,8 +32,8 @@ from sitl.sensors.clock import STAMP
 from sitl.sensors.mocap import RING_POS, RING_Q
 from sitl.sensors.power import RING_I, RING_V
 from sitl.lockstep import deliver_gated
-from sitl.mocap_accept import (DONE, G_ARMED, G_FOREIGN_US, G_FUSED, G_GATE_M, G_INNOV, G_LAST_T, G_LEN, G_MAX_AGE_MS, G_N,
-                               G_NOW, G_POS, G_PREV, G_Q, G_RANGE_M, OVERRUN, STOPPED)  # fmt: skip
+from sitl.mocap_accept import (DONE, G_ARMED, G_FOREIGN_US, G_FUSED, G_GATE_M, G_INNOV, G_JUDGE, G_LAST_T, G_LEN, G_MAX_AGE_MS, G_N,
+                               G_NOW, G_POS, G_PREV, G_PREV_Q, G_Q, G_RANGE_M, OVERRUN, STOPPED)  # fmt: skip
 from sitl.world import READ_MOCAP, READ_POWER
 
 SENDER = (SYSTEM_ID, MOCAP_COMPONENT)  # the in-process Optitrack as the endpoint's input knows it
@@ -55,6 +55,7 @@ class GatedIntake:
         self.cmd, self.health, self.failsafes = endpoint.cmd, endpoint.cmd.health, endpoint.cmd.failsafes
         self.g = np.zeros(G_LEN)
         self.g[G_RANGE_M], self.g[G_FOREIGN_US] = MAX_RANGE_M, FOREIGN_CLOCK_US
+        self.g[G_JUDGE] = self.health.vehicle == "quad"  # VehicleHealth.mocap_verdict: no reference on a rig
 
     def deliver(self, frame, now_us: int) -> bool:
         """The frame's samples in (False: a ring overran, nothing read)."""
@@ -90,6 +91,7 @@ class GatedIntake:
         g[G_FUSED] = 0.0 if self.failsafes.last_mocap_us is None else 1.0
         g[G_LAST_T] = self.input.last_t_us.get(SENDER, -1)
         g[G_PREV : G_PREV + 3] = prev[0] if prev is not None else math.nan
+        g[G_PREV_Q : G_PREV_Q + 4] = prev[1] if prev is not None else math.nan
         g[G_MAX_AGE_MS] = self.params["EST_MOC_AGE"]
         g[G_GATE_M] = self.gate.gate_m
         g[G_NOW] = self.ep.t_us

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from flightstack.commander.hold import H_FUSED, H_SP, hold_commit, hold_frame, hold_plan
+from flightstack.commander.hold import H_FUSED, H_HAS_SP, H_SP, hold_commit, hold_frame, hold_plan
 from flightstack.scheduler import FRAME_US
 from flightstack.types import PowerSample
 from sitl.lockstep import _visible_end, deliver_gated, run_frame
@@ -119,7 +119,7 @@ def _record(f, h, rec, rot, spt, out, j, now_us, rotors_us, setpoint_us):
         for i in range(n):
             rot[r, 1 + i], rot[r, 1 + n + i] = f.state[i].meas, f.throttle[i]
         out[O_ROTORS] = r + 1
-    if now_us % setpoint_us == 0:
+    if now_us % setpoint_us == 0 and h[H_HAS_SP] > 0.5:
         s = out[O_SETPOINTS]
         spt[s, 0], spt[s, 1], spt[s, 2], spt[s, 3] = now_us, h[H_SP], h[H_SP + 1], h[H_SP + 2]
         out[O_SETPOINTS] = s + 1

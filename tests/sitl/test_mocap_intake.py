@@ -30,7 +30,7 @@ def _snapshot(sim) -> tuple:
             cmd.failsafes.last_mocap_us, ep.builder.innovation, ep.builder.power, b.consumed_mah, b.voltage)
 
 
-def _fly(compiled: bool, monkeypatch) -> tuple[list, int, int]:
+def _fly(compiled: bool, monkeypatch, vehicle: str = "quad") -> tuple[list, int, int]:
     """Every frame's snapshot; the frames the compiled gate took and those it handed over."""
     taken, handed = [0], [0]
     if not compiled:
@@ -44,15 +44,16 @@ def _fly(compiled: bool, monkeypatch) -> tuple[list, int, int]:
         return code
 
     monkeypatch.setattr(mocap_intake, "deliver_gated", counting)
-    sim = build_sim("quad", 61, urls=[], log_dir=None, speed=float("inf"))
+    sim = build_sim(vehicle, 61, urls=[], log_dir=None, speed=float("inf"))
     try:
         assert (sim.lockstep._gated is not None) == compiled
         for name, value in PARAMS.items():
             sim.params.set(name, value)
         sim.lockstep.run_until(1_000_000)  # the estimator settles on the first frames
-        sim.commander.set_mode(Mode.GUIDED)
+        sim.commander.set_mode(Mode.GUIDED if vehicle == "quad" else Mode.STABILIZE)
         sim.commander.arm()
-        sim.commander.takeoff(1.0)
+        if vehicle == "quad":
+            sim.commander.takeoff(1.0)
         script, frames = list(SCRIPT), []
         while sim.world.t_us < END_S * 1e6:
             while script and sim.world.t_us >= script[0][0] * 1e6:
@@ -112,3 +113,15 @@ def test_a_frame_no_newer_than_the_senders_last_is_handed_over_and_dropped():
         assert sim.commander.health.gate.counts[0] == accepted + int(reads[READ_MOCAP]) - row - 1
     finally:
         sim.close()
+
+
+def test_a_rigs_frames_are_taken_compiled_as_on_the_ground(monkeypatch):
+    """A rig's gate has no estimate to judge against (VehicleHealth.mocap_verdict): the compiled
+    input takes its armed frames too, as feed_mocap does, bit for bit."""
+    with monkeypatch.context() as m:
+        python, _, _ = _fly(False, m, "seesaw")
+    compiled, taken, _ = _fly(True, monkeypatch, "seesaw")
+    first = next((i for i, (a, b) in enumerate(zip(compiled, python)) if a != b), None)
+    assert len(compiled) == len(python) and first is None, f"frame {first}"
+    counts = np.array(compiled[-1][2])
+    assert counts[1:3].sum() == 0 and taken > 0.9 * counts[0], (taken, counts)

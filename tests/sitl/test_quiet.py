@@ -45,28 +45,34 @@ def _state(v: DirectVehicle) -> str:
     return repr((arrays, commander, rest))
 
 
-def _fly(use_quiet: bool, stops: collections.Counter) -> tuple[list[str], object, object]:
-    v = DirectVehicle(protocols.get("hover-over-fan"), seed=3, quiet=use_quiet)
+# the seesaw rig levelled in STABILIZE: plate cycles, a gain change and a load-cell fault mid-run
+RIG_SCRIPT = [(3.0, ("param", "SIM_PLATE_SEQ", 2)), (5.0, ("param", "ATT_P_P", 0.3)), (7.0, ("param", "SIM_LC_FAIL", 1)),
+              (9.0, ("param", "SIM_LC_FAIL", 0))]
+
+
+def _fly(use_quiet: bool, rig: bool = False) -> tuple[list[str], object, object]:
+    v = DirectVehicle(protocols.get("seesaw-inflow" if rig else "hover-over-fan"), seed=3, quiet=use_quiet)
     states = []
     try:
         v.set_param("FS_EKF_ACTION", 0)  # the mocap's loss is announced, not landed on
-        v.set_mode("GUIDED")
+        v.set_mode("STABILIZE" if rig else "GUIDED")
         v.run_until(1_000_000)
+        states.append(_state(v))
         v.arm()
-        v.takeoff(1.0)
-        for t_s, (kind, *what) in SCRIPT:
+        if not rig:
+            v.takeoff(1.0)
+        for t_s, (kind, *what) in RIG_SCRIPT if rig else SCRIPT:
             v.run_until(int(t_s * 1e6))
             states.append(_state(v))
             v.set_param(*what) if kind == "param" else v.set_mode(*what)
-        v.wait_disarmed()
+        v.run_until(12_000_000) if rig else v.wait_disarmed()
         states.append(_state(v))
         return states, v.record("thrust", ()), v.motor_commands()
     finally:
         v.close()
 
 
-@pytest.fixture(scope="module")
-def flights():
+def _both(rig: bool) -> tuple:
     stops = collections.Counter()
     run = quiet.QuietFrames.run
 
@@ -76,27 +82,40 @@ def flights():
         stops[code, m > 0] += 1
         return m, code
 
-    python = _fly(False, stops)
-    assert not stops
     quiet.QuietFrames.run = counting
     try:
-        batched = _fly(True, stops)
+        python = _fly(False, rig)
+        assert not stops
+        batched = _fly(True, rig)
     finally:
         quiet.QuietFrames.run = run
     return python, batched, stops
 
 
-def test_quiet_runs_fly_the_frames_of_sitl_step_to_the_bit(flights):
-    (states, rec, mot), (q_states, q_rec, q_mot), _ = flights
+@pytest.fixture(scope="module")
+def flights():
+    return _both(False)
+
+
+def _assert_same(python, batched) -> None:
+    (states, rec, mot), (q_states, q_rec, q_mot) = python, batched
     assert len(q_states) == len(states)
     first = next((i for i, (a, b) in enumerate(zip(q_states, states)) if a != b), None)
     assert first is None, f"state differs at the script's step {first}"
     for name in ("pitch", "thrust", "position", "setpoint"):
         a, b = getattr(q_rec, name), getattr(rec, name)
+        if b is None:  # a rig's record has no position or set-point
+            assert a is None, name
+            continue
         assert np.array_equal(a.t_us, b.t_us) and a.values.tobytes() == b.values.tobytes(), name
     assert np.array_equal(q_mot.t_us, mot.t_us) and q_mot.values.tobytes() == mot.values.tobytes()
     assert q_rec.texts == rec.texts
-    texts = [text for _, text in rec.texts]
+
+
+def test_quiet_runs_fly_the_frames_of_sitl_step_to_the_bit(flights):
+    python, batched, _ = flights
+    _assert_same(python, batched)
+    texts = [text for _, text in python[1].texts]
     # the script's events happened (so the comparison covers them): the saturated ADC's bypass, the
     # frozen stream's rejections, the battery failsafe and its landing
     assert any("load cell 1 ADC SATURATED" in s for s in texts), texts
@@ -141,3 +160,11 @@ def test_a_new_load_cell_round_with_other_flags_or_codes_ends_a_run_where_sitl_r
         assert sim.world.loadcells.poll_health(now) == sim._loadcells_seen[0] and d.read == read
     finally:
         v.close()
+
+
+def test_a_levelled_rig_flies_quiet_to_the_bit():
+    python, batched, stops = _both(True)
+    _assert_same(python, batched)
+    texts = [text for _, text in python[1].texts]
+    assert any("plate cycle x2 started" in s for s in texts) and any("Load cell 0" in s for s in texts), texts
+    assert stops["frames"] > 0.8 * len(python[1].pitch.t_us), stops
