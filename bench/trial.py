@@ -6,13 +6,15 @@
                                      `speedup=<workers-1 time / workers-2 time>`
     python bench/trial.py --direct N instead: N runs of hover-over-fan (thrust feedback) in this
                                      process (mission.direct_vehicle), the way a sweep flies them;
-                                     splits its CPU time into the lockstep frames (the closed loop
-                                     of bench/closed_loop.py, the sensor intake and the supervisor:
-                                     commander, MAVLink input) and the runner around them (the vehicle's load-cell
-                                     health and telemetry events, the trial's recorder);
+                                     splits its CPU time into the frames flown one by one
+                                     (Lockstep.step_frame: the closed loop of bench/closed_loop.py,
+                                     the sensor intake and the supervisor: commander, SIM_ knobs),
+                                     the quiet runs (sitl/quiet.py: those frames in one compiled
+                                     call) and the runner around them (the vehicle's load-cell
+                                     health and telemetry events, the trial's recorder and script);
                                      last line `runner_share=<the runner's fraction>` without
-                                     the bench's own clocks (~1 us a call, 8 a frame, ~3 of them
-                                     in the runner's time: taken off both)
+                                     the bench's own clocks (~1 us a call: 8 a frame one by one,
+                                     ~3 of them in the runner's time, 4 a quiet run, ~1 the runner's)
 """
 
 from __future__ import annotations
@@ -34,13 +36,30 @@ def timed(args: list[str]) -> float:
 def direct(runs: int) -> None:
     from flightstack.scheduler import FRAME_US
     from mission.trial import Job, fly_job
-    from sitl import lockstep
+    from sitl import lockstep, quiet
     from sitl.lockstep import Lockstep
     from sitl.process import Sitl
 
-    inside = [0, 0.0, 0.0, 0.0]  # frames, wall and CPU seconds inside Lockstep.step_frame, CPU inside Sitl.step
-    parts = {"run_frame": 0.0, "intake": 0.0}  # CPU inside the frame: the compiled closed loop, the sensor intake
+    # CPU seconds: inside Lockstep.step_frame (frames one by one), inside QuietFrames.run (quiet runs)
+    # and its compiled run_quiet, inside Sitl.step; frames one by one and quiet
+    inside = {"frame": 0.0, "quiet": 0.0, "run_quiet": 0.0, "sitl": 0.0, "frames": 0, "quiet_frames": 0, "quiet_calls": 0}
+    parts = {"run_frame": 0.0, "intake": 0.0}  # CPU inside a frame one by one: the compiled closed loop, the intake
     step_frame, sitl_step, run_frame, deliver = Lockstep.step_frame, Sitl.step, lockstep.run_frame, Lockstep._deliver
+    quiet_run, run_quiet = quiet.QuietFrames.run, quiet.run_quiet
+
+    def timed(key, f, count=None):
+        def timed(*args):
+            c0 = time.process_time()
+            out = f(*args)
+            inside[key] += time.process_time() - c0
+            if count == "frames":
+                inside[count] += 1
+            elif count is not None:  # QuietFrames.run: (frames flown whole, stop); a stop after the loop is its frame too
+                inside[count] += out[0] + (out[1] == quiet.STOP_AFTER_LOOP)
+                inside["quiet_calls"] += 1
+            return out
+
+        return timed
 
     def timed_part(key, f):
         def timed(*args):
@@ -51,48 +70,33 @@ def direct(runs: int) -> None:
 
         return timed
 
-    def timed_frame(self) -> None:
-        t0, c0 = time.perf_counter(), time.process_time()
-        step_frame(self)
-        inside[0] += 1
-        inside[1] += time.perf_counter() - t0
-        inside[2] += time.process_time() - c0
-
-    def timed_step(self) -> None:
-        c0 = time.process_time()
-        sitl_step(self)
-        inside[3] += time.process_time() - c0
-
     with tempfile.TemporaryDirectory() as out:
         fly_job(Job("hover-over-fan", "thrust", 1, 1, True, out), lambda k: None)  # warm-up: numba cache, imports
-        Lockstep.step_frame, Sitl.step = timed_frame, timed_step
+        Lockstep.step_frame, Sitl.step = timed("frame", step_frame, "frames"), timed("sitl", sitl_step)
+        quiet.QuietFrames.run, quiet.run_quiet = timed("quiet", quiet_run, "quiet_frames"), timed("run_quiet", run_quiet)
         lockstep.run_frame, Lockstep._deliver = timed_part("run_frame", run_frame), timed_part("intake", deliver)
         t0, c0 = time.perf_counter(), time.process_time()
         fly_job(Job("hover-over-fan", "thrust", runs, 1, True, out), lambda k: None)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    frames, loop, loop_cpu, vehicle_cpu = inside
-    sim_s = frames * FRAME_US * 1e-6
-    print(f"hover-over-fan --direct, {runs} run(s): {sim_s:.1f} s simulated in {wall:.2f} s wall, {cpu:.2f} s CPU "
-          f"({sim_s / wall:.1f}x real time)")
-    print(f"per frame, CPU: {loop_cpu / frames * 1e6:.1f} us in the lockstep frame (with the commander and "
-          f"MAVLink input as its supervisor), {(cpu - loop_cpu) / frames * 1e6:.1f} us in the runner around it "
-          f"(load-cell health, telemetry events, the recorder)")
-    rf, intake = parts["run_frame"] / frames * 1e6, parts["intake"] / frames * 1e6
-    print(f"  in the frame: {rf:.1f} us the compiled closed loop (run_frame), {intake:.1f} us the sensor intake, "
-          f"{loop_cpu / frames * 1e6 - rf - intake:.1f} us the supervisor (commander, MAVLink input, SIM_ knobs)")
-    print(f"  the closed loop's share of the run: {parts['run_frame'] / cpu:.2f}")
-    print(f"  around it: {(vehicle_cpu - loop_cpu) / frames * 1e6:.1f} us in the vehicle's own frame work around the loop "
-          f"(sitl.process.Sitl.step: load-cell health, telemetry events), {(cpu - vehicle_cpu) / frames * 1e6:.1f} us in "
-          f"the trial (mission.direct_vehicle: its recorder, the script)")
+    # a frame a quiet run stops in (STOP_IN_FRAME) is flown again one by one: counted there
+    one, q, calls = inside["frames"], inside["quiet_frames"], inside["quiet_calls"]
+    in_frames = inside["frame"] + inside["quiet"]
     clock_us = _process_time_cost() * 1e6
-    print(f"  (these figures include the bench's own clock: process_time costs {clock_us:.1f} us a call here, "
-          f"8 calls a frame: ~3 counted as the supervisor's, ~3 as the runner's, ~1 each in the closed loop and the intake)")
-    runner_us = (cpu - loop_cpu) / frames * 1e6 - 3 * clock_us
-    frame_us = cpu / frames * 1e6 - 8 * clock_us
-    print(f"without the clocks: {frame_us:.1f} us a frame, {runner_us:.1f} of them the runner's (the figures above "
-          f"less their calls)")
-    print(f"runner_share (clocks included) {(cpu - loop_cpu) / cpu:.2f}")
-    print(f"runner_share={runner_us / frame_us:.2f}")
+    print(f"hover-over-fan --direct, {runs} run(s): {cpu:.2f} s CPU, {wall:.2f} s wall; {one} frames one by one "
+          f"(Sitl.step), {q} in {calls} quiet runs (sitl/quiet.py)")
+    print(f"frames one by one, CPU a frame: {inside['frame'] / max(one, 1) * 1e6:.1f} us in Lockstep.step_frame: "
+          f"{parts['run_frame'] / max(one, 1) * 1e6:.1f} the compiled closed loop (run_frame), "
+          f"{parts['intake'] / max(one, 1) * 1e6:.1f} the sensor intake, the rest the supervisor (commander, SIM_ knobs)")
+    print(f"quiet frames, CPU a frame: {inside['quiet'] / max(q, 1) * 1e6:.1f} us in QuietFrames.run, "
+          f"{inside['run_quiet'] / max(q, 1) * 1e6:.1f} of them compiled (run_quiet: intake, commander's hold, closed loop, recorder)")
+    print(f"around them: {(cpu - in_frames) / (one + q) * 1e6:.1f} us a frame, {cpu - in_frames:.3f} s in all "
+          f"(Sitl.step's load-cell health and telemetry events, the trial's recorder and script)")
+    print(f"  (the bench's clock: process_time costs {clock_us:.1f} us a call here; taken off below, "
+          f"~3 calls a frame one by one and 1 a quiet run in the runner's time)")
+    runner_s = (cpu - in_frames) - (3 * one + calls) * clock_us * 1e-6
+    total_s = cpu - (8 * one + 4 * calls) * clock_us * 1e-6
+    print(f"runner_share (clocks included) {(cpu - in_frames) / cpu:.2f}")
+    print(f"runner_share={runner_s / total_s:.2f}")
 
 
 def _process_time_cost(calls: int = 20_000) -> float:
