@@ -74,13 +74,15 @@ class _Recorder:
         self.pitch += rec[:, 1].tolist()
         if self.flight:
             self.position += map(tuple, rec[:, 2:5].tolist())
-        rows = q.rot[: q.out[2]]
+        from sitl.quiet import O_ROTORS, O_SETPOINTS
+
+        rows = q.rot[: q.out[O_ROTORS]]
         if len(rows):
             n = (rows.shape[1] - 1) // 2
             self.rotor_t += rows[:, 0].astype(np.int64).tolist()
             self.thrust += map(tuple, rows[:, 1 : 1 + n].tolist())
             self.command += map(tuple, rows[:, 1 + n :].tolist())
-        rows = q.spt[: q.out[3]]
+        rows = q.spt[: q.out[O_SETPOINTS]]
         if self.flight and len(rows):
             self.target_t += rows[:, 0].astype(np.int64).tolist()
             self.target += map(tuple, rows[:, 1:].tolist())

@@ -32,8 +32,9 @@ from sitl.sensors.clock import STAMP
 from sitl.sensors.mocap import RING_POS, RING_Q
 from sitl.sensors.power import RING_I, RING_V
 from sitl.lockstep import deliver_gated
-from sitl.mocap_accept import (DONE, G_ARMED, G_FOREIGN_US, G_FUSED, G_GATE_M, G_INNOV, G_JUDGE, G_LAST_T, G_LEN, G_MAX_AGE_MS, G_N,
-                               G_NOW, G_POS, G_PREV, G_PREV_Q, G_Q, G_RANGE_M, OVERRUN, STOPPED)  # fmt: skip
+from sitl.mocap_accept import (DONE, G_ARMED, G_FOREIGN_US, G_FUSED, G_GATE_M, G_INNOV, G_JUDGE, G_LAST_T, G_LEN,
+                               G_MAX_AGE_MS, G_N, G_NOW, G_POS, G_PREV, G_PREV_Q, G_Q, G_RANGE_M, OVERRUN,
+                               STOPPED)  # fmt: skip
 from sitl.world import READ_MOCAP, READ_POWER
 
 SENDER = (SYSTEM_ID, MOCAP_COMPONENT)  # the in-process Optitrack as the endpoint's input knows it

@@ -101,7 +101,8 @@ def _after_loop_quiet(f, q, lc_ring, lc_state, lc_cur, lc_slot, now_us):
     if k > read:
         r = (k - 1) % rows
         for i in range(n):
-            if (lc_ring[r, RING_HEALTHY + i] != 0.0) != (q[Q_SEEN_FLAGS + i] > 0.5) or det[i].fault != q[Q_SEEN_CODES + i]:
+            flag = lc_ring[r, RING_HEALTHY + i] != 0.0
+            if flag != (q[Q_SEEN_FLAGS + i] > 0.5) or det[i].fault != q[Q_SEEN_CODES + i]:
                 return False
     lc_cur[lc_slot] = k
     return True
@@ -234,7 +235,8 @@ class QuietFrames:
         q[Q_BT_I], q[Q_BT_V], q[Q_MAH] = b._current, b._voltage, b._mah
         q[Q_BELOW] = -1.0 if b._below_since is None else b._below_since
         q[Q_REASON] = 1.0 if b._reason else 0.0
-        q[Q_LOW_V], q[Q_TIMER], q[Q_CAP], q[Q_LOW_MAH] = p["BATT_LOW_VOLT"], p["BATT_LOW_TIMER"], p["BATT_CAPACITY"], p["BATT_LOW_MAH"]
+        q[Q_LOW_V], q[Q_TIMER] = p["BATT_LOW_VOLT"], p["BATT_LOW_TIMER"]
+        q[Q_CAP], q[Q_LOW_MAH] = p["BATT_CAPACITY"], p["BATT_LOW_MAH"]
         q[Q_ACCEPTED] = q[Q_POWER_N] = 0.0
         failed = sim.commander._failed_motor
         q[Q_FAILED] = 0.0 if failed is None else failed + 1.0

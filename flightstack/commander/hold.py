@@ -68,8 +68,9 @@ def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
         return None
     lim, dt = cmd._limits_now, max(0.0, (t_us - cmd._t_us) * 1e-6)
     goal, lim_memo, dt_memo = cmd._memo_of
-    if (cmd._gains is None or cmd._carrot is None or cmd._limits_of != (False, cmd._speed_xy, cmd._speed_up, cmd._speed_dn)
-            or goal is not cmd._goal or lim_memo is not lim or dt != dt_memo):
+    limits_of = (False, cmd._speed_xy, cmd._speed_up, cmd._speed_dn)  # Commander._limits, not landing
+    if (cmd._gains is None or cmd._carrot is None or cmd._limits_of != limits_of or goal is not cmd._goal
+            or lim_memo is not lim or dt != dt_memo):
         return None
     cycle = _cycle(cmd._memo, cmd._carrot)
     if cycle is None:

@@ -38,16 +38,16 @@ def _state(v: DirectVehicle) -> str:
     skip = {"fc", "params", "_p", "health", "failsafes", "executor", "_memo", "_memo_of", "_limits_now", "origin"}
     commander = {k: x for k, x in vars(cmd).items() if k not in skip}
     fs = cmd.failsafes
-    rest = (fs.last_gcs_us, fs.last_mocap_us, fs.gcs_lost, fs.mocap_lost, b._t_us, b._current, b._voltage, b._mah, b._below_since, b._reason, health.lc_faults,
-            health.avoiding, health.breached, health.log, tuple(gate.counts), gate._prev_pose, gate._repeats,
+    rest = (fs.last_gcs_us, fs.last_mocap_us, fs.gcs_lost, fs.mocap_lost, b._t_us, b._current, b._voltage, b._mah,
+            b._below_since, b._reason, health.lc_faults, health.avoiding, health.breached, health.log, tuple(gate.counts), gate._prev_pose, gate._repeats,
             dict(ep.mocap.last_t_us), ep.builder.innovation, ep.builder.power, ep.t_us, sim._loadcells_seen,
             sim.world.loadcells.delivery.read, sim.lockstep.frames, sim.world.t_us)
     return repr((arrays, commander, rest))
 
 
 # the seesaw rig levelled in STABILIZE: plate cycles, a gain change and a load-cell fault mid-run
-RIG_SCRIPT = [(3.0, ("param", "SIM_PLATE_SEQ", 2)), (5.0, ("param", "ATT_P_P", 0.3)), (7.0, ("param", "SIM_LC_FAIL", 1)),
-              (9.0, ("param", "SIM_LC_FAIL", 0))]
+RIG_SCRIPT = [(3.0, ("param", "SIM_PLATE_SEQ", 2)), (5.0, ("param", "ATT_P_P", 0.3)),
+              (7.0, ("param", "SIM_LC_FAIL", 1)), (9.0, ("param", "SIM_LC_FAIL", 0))]
 
 
 def _fly(use_quiet: bool, rig: bool = False) -> tuple[list[str], object, object]:
