@@ -7,6 +7,8 @@
     r.t_us            simulated time, integer us (the world's clock)
     r.step_frame()    one outer-loop period: samples -> supervisor -> outer step -> ticks
     r.run_until(t_us) frames until r.t_us >= t_us
+    r.after_frame()   step_frame's tail after the loop (the count, World.sync when due), for a
+                      runner that flew the frame's compiled part itself (sitl/quiet.py)
     r.frames          frames run
     r.counts          (thrust-loop steps, load-cell rounds) run by the controller's frame
 
