@@ -14,7 +14,7 @@
                                      health and telemetry events, the trial's recorder and script);
                                      last line `runner_share=<the runner's fraction>` without
                                      the bench's own clocks (~1 us a call: 8 a frame one by one,
-                                     ~3 of them in the runner's time, 4 a quiet run, ~1 the runner's)
+                                     ~3 of them in the runner's time, ~6 a quiet run, ~2 the runner's)
 """
 
 from __future__ import annotations
@@ -45,7 +45,23 @@ def direct(runs: int) -> None:
     inside = {"frame": 0.0, "quiet": 0.0, "run_quiet": 0.0, "sitl": 0.0, "frames": 0, "quiet_frames": 0, "quiet_calls": 0}
     parts = {"run_frame": 0.0, "intake": 0.0}  # CPU inside a frame one by one: the compiled closed loop, the intake
     step_frame, sitl_step, run_frame, deliver = Lockstep.step_frame, Sitl.step, lockstep.run_frame, Lockstep._deliver
-    quiet_run, run_quiet = quiet.QuietFrames.run, quiet.run_quiet
+    quiet_run, run_quiet, after_frame = quiet.QuietFrames.run, quiet.run_quiet, Lockstep.after_frame
+    in_step = [False]
+
+    def timed_after_frame(self) -> None:  # a quiet run's last frame: its tail (World.sync) is the frame's
+        if in_step[0]:
+            after_frame(self)
+            return
+        c0 = time.process_time()
+        after_frame(self)
+        inside["quiet"] += time.process_time() - c0
+
+    def timed_step_frame(self) -> None:
+        in_step[0] = True
+        try:
+            step_frame(self)
+        finally:
+            in_step[0] = False
 
     def timed(key, f, count=None):
         def timed(*args):
@@ -72,7 +88,8 @@ def direct(runs: int) -> None:
 
     with tempfile.TemporaryDirectory() as out:
         fly_job(Job("hover-over-fan", "thrust", 1, 1, True, out), lambda k: None)  # warm-up: numba cache, imports
-        Lockstep.step_frame, Sitl.step = timed("frame", step_frame, "frames"), timed("sitl", sitl_step)
+        Lockstep.step_frame, Sitl.step = timed("frame", timed_step_frame, "frames"), timed("sitl", sitl_step)
+        Lockstep.after_frame = timed_after_frame
         quiet.QuietFrames.run, quiet.run_quiet = timed("quiet", quiet_run, "quiet_frames"), timed("run_quiet", run_quiet)
         lockstep.run_frame, Lockstep._deliver = timed_part("run_frame", run_frame), timed_part("intake", deliver)
         t0, c0 = time.perf_counter(), time.process_time()
@@ -87,14 +104,15 @@ def direct(runs: int) -> None:
     print(f"frames one by one, CPU a frame: {inside['frame'] / max(one, 1) * 1e6:.1f} us in Lockstep.step_frame: "
           f"{parts['run_frame'] / max(one, 1) * 1e6:.1f} the compiled closed loop (run_frame), "
           f"{parts['intake'] / max(one, 1) * 1e6:.1f} the sensor intake, the rest the supervisor (commander, SIM_ knobs)")
-    print(f"quiet frames, CPU a frame: {inside['quiet'] / max(q, 1) * 1e6:.1f} us in QuietFrames.run, "
+    print(f"quiet frames, CPU a frame: {inside['quiet'] / max(q, 1) * 1e6:.1f} us in QuietFrames.run and its last "
+          f"frame's lockstep tail (Lockstep.after_frame: World.sync), "
           f"{inside['run_quiet'] / max(q, 1) * 1e6:.1f} of them compiled (run_quiet: intake, commander's hold, closed loop, recorder)")
     print(f"around them: {(cpu - in_frames) / (one + q) * 1e6:.1f} us a frame, {cpu - in_frames:.3f} s in all "
           f"(Sitl.step's load-cell health and telemetry events, the trial's recorder and script)")
     print(f"  (the bench's clock: process_time costs {clock_us:.1f} us a call here; taken off below, "
-          f"~3 calls a frame one by one and 1 a quiet run in the runner's time)")
-    runner_s = (cpu - in_frames) - (3 * one + calls) * clock_us * 1e-6
-    total_s = cpu - (8 * one + 4 * calls) * clock_us * 1e-6
+          f"~3 calls a frame one by one and 2 a quiet run in the runner's time)")
+    runner_s = (cpu - in_frames) - (3 * one + 2 * calls) * clock_us * 1e-6
+    total_s = cpu - (8 * one + 6 * calls) * clock_us * 1e-6
     print(f"runner_share (clocks included) {(cpu - in_frames) / cpu:.2f}")
     print(f"runner_share={runner_s / total_s:.2f}")
 

@@ -39,58 +39,54 @@ def f32(value: float) -> float:
 
 
 class _Recorder:
-    """What the trial measures, sampled after each frame as the telemetry streams would carry it."""
+    """What the trial measures, sampled after each frame as the telemetry streams would carry it:
+    three tables of float64 rows, frames (t, pitch, position), rotors (t, measured thrust and
+    throttle per rotor) and set-points (t, position), kept as chunks (a quiet run's arrays, the
+    rows of frames flown one by one) and joined once, at the end."""
 
-    def __init__(self, flight: bool) -> None:
+    def __init__(self, flight: bool, n_rotors: int) -> None:
         self.flight = flight
-        self.t: list[int] = []
-        self.pitch: list[float] = []
-        self.position: list[tuple] = []
-        self.rotor_t: list[int] = []
-        self.thrust: list[tuple] = []
-        self.command: list[tuple] = []
-        self.target_t: list[int] = []
-        self.target: list[tuple] = []
+        self.widths = (5, 1 + 2 * n_rotors, 4)
+        self._chunks: tuple[list, list, list] = ([], [], [])
+        self._rows: tuple[list, list, list] = ([], [], [])
 
     def frame(self, t_us: int, fc, commander) -> None:
         pitch, position = fc.pitch_position()
-        self.t.append(t_us)
-        self.pitch.append(pitch)
-        if self.flight:
-            self.position.append(position)
+        frames, rotors, setpoints = self._rows
+        frames.append((t_us, pitch, *position))
         if t_us % ROTORS_US == 0:
             thrust, throttle = fc.rotor_outputs()
-            self.rotor_t.append(t_us)
-            self.thrust.append(thrust)
-            self.command.append(throttle)
+            rotors.append((t_us, *thrust, *throttle))
         if self.flight and t_us % SETPOINT_US == 0 and commander.setpoint is not None:
-            self.target_t.append(t_us)
-            self.target.append(commander.setpoint.position)
+            setpoints.append((t_us, *commander.setpoint.position))
 
     def extend(self, q, m: int) -> None:
         """The samples of m frames a quiet run recorded (sitl/quiet.py QuietFrames: rec, rot, spt)."""
-        rec = q.rec[:m]
-        self.t += rec[:, 0].astype(np.int64).tolist()
-        self.pitch += rec[:, 1].tolist()
-        if self.flight:
-            self.position += map(tuple, rec[:, 2:5].tolist())
         from sitl.quiet import O_ROTORS, O_SETPOINTS
 
-        rows = q.rot[: q.out[O_ROTORS]]
-        if len(rows):
-            n = (rows.shape[1] - 1) // 2
-            self.rotor_t += rows[:, 0].astype(np.int64).tolist()
-            self.thrust += map(tuple, rows[:, 1 : 1 + n].tolist())
-            self.command += map(tuple, rows[:, 1 + n :].tolist())
-        rows = q.spt[: q.out[O_SETPOINTS]]
-        if self.flight and len(rows):
-            self.target_t += rows[:, 0].astype(np.int64).tolist()
-            self.target += map(tuple, rows[:, 1:].tolist())
+        self._join_rows()
+        frames, rotors, setpoints = self._chunks
+        frames.append(q.rec[:m].copy())
+        rotors.append(q.rot[: q.out[O_ROTORS]].copy())
+        if self.flight:
+            setpoints.append(q.spt[: q.out[O_SETPOINTS]].copy())
+
+    def _join_rows(self) -> None:
+        for chunks, rows, width in zip(self._chunks, self._rows, self.widths):
+            if rows:
+                chunks.append(np.array(rows, dtype=np.float64).reshape(-1, width))
+                rows.clear()
+
+    def table(self, k: int) -> np.ndarray:
+        """Table k (0 frames, 1 rotors, 2 set-points), every row so far."""
+        self._join_rows()
+        chunks = [c for c in self._chunks[k] if len(c)]
+        return np.concatenate(chunks) if chunks else np.zeros((0, self.widths[k]))
 
     @staticmethod
-    def series(t: list[int], values: list) -> Series:
+    def series(t: np.ndarray, values: np.ndarray) -> Series:
         # float32 as on the wire, then back to float64 as a ground station's parser gives it
-        return Series(np.asarray(t, dtype=np.int64), np.asarray(values, dtype=np.float32).astype(float))
+        return Series(t.astype(np.int64), values.astype(np.float32).astype(float))
 
 
 class DirectVehicle:
@@ -118,7 +114,7 @@ class DirectVehicle:
             self._texts.append((t_us, text))
 
         ep.on_text = on_text
-        self._rec = _Recorder(protocol.flight)
+        self._rec = _Recorder(protocol.flight, self.sim.fc.n_rotors)
         self._last_beat: int | None = None
         # frames the SITL's supervisor need not see fly in one compiled call (sitl/quiet.py); the
         # first frame after a request is always a whole Sitl.step (its texts, its parameter echoes)
@@ -230,18 +226,21 @@ class DirectVehicle:
 
     def record(self, mode: str, starts_us: tuple[int, ...]) -> Record:
         r = self._rec
-        if len(r.t) < 2 or len(r.rotor_t) < 2:
+        frames, rotors, targets = r.table(0), r.table(1), r.table(2)
+        if len(frames) < 2 or len(rotors) < 2:
             raise GcsError("the vehicle has flown less than two samples of every signal")
+        n = self.sim.fc.n_rotors
         return Record(
             mode=mode,
-            pitch=r.series(r.t, r.pitch),
-            thrust=r.series(r.rotor_t, r.thrust),
-            position=r.series(r.t, r.position) if r.flight else None,
-            setpoint=r.series(r.target_t, r.target) if r.flight and r.target else None,
+            pitch=r.series(frames[:, 0], frames[:, 1]),
+            thrust=r.series(rotors[:, 0], rotors[:, 1 : 1 + n]),
+            position=r.series(frames[:, 0], frames[:, 2:5]) if r.flight else None,
+            setpoint=r.series(targets[:, 0], targets[:, 1:]) if r.flight and len(targets) else None,
             starts_us=starts_us,
             texts=tuple(self._texts),
         )
 
     def motor_commands(self) -> Series:
         """Every rotor's motor command 0..1 (telemetry MOT<i>), (n, rotors)."""
-        return self._rec.series(self._rec.rotor_t, self._rec.command)
+        rotors = self._rec.table(1)
+        return self._rec.series(rotors[:, 0], rotors[:, 1 + self.sim.fc.n_rotors :])
