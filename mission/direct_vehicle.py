@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from flightstack.scheduler import FRAME_US
 from mission import events
 from mission.gcs import MODES, GcsError
 from mission.protocols import Protocol
@@ -31,6 +32,9 @@ ROTORS_US = 40_000
 SETPOINT_US = 100_000
 GCS_BEAT_US = 1_000_000  # the ground station's heartbeat (mission.gcs)
 WAIT_LIMIT_US = 600_000_000  # guard for any one wait: simulated time, no wall clock
+# frames between tries of a quiet run while the commander does more than hold (a take-off, a
+# landing): a try costs ~5 us, and a hold that begins waits at most this long for its first run
+QUIET_RETRY_FRAMES = 4
 
 
 def f32(value: float) -> float:
@@ -120,6 +124,7 @@ class DirectVehicle:
         # first frame after a request is always a whole Sitl.step (its texts, its parameter echoes)
         self._quiet = QuietFrames(self.sim, ROTORS_US, SETPOINT_US) if quiet else None
         self._asked = True
+        self._retry_us = 0  # no quiet run tried before this time (QUIET_RETRY_FRAMES)
         if protocol.fan_placement is not None:
             self.set_param("SIM_FAN_POS", FAN_PLACEMENTS.index(protocol.fan_placement))
 
@@ -149,12 +154,14 @@ class DirectVehicle:
         """At least one frame, at most up to end_us: the quiet ones in one run (sitl/quiet.py), up to
         the next heartbeat; the frame a run stops at as _frame would fly it."""
         q, t = self._quiet, self.sim.world.t_us
-        if q is None or self._asked or self._last_beat is None:
+        if q is None or self._asked or self._last_beat is None or t < self._retry_us:
             self._frame()
             return
         from sitl.quiet import STOP_AFTER_LOOP, STOP_IN_FRAME, _frames_before
 
         m, code = q.run(min(_frames_before(end_us, t), _frames_before(self._last_beat + GCS_BEAT_US, t)))
+        if not q.holding:
+            self._retry_us = t + QUIET_RETRY_FRAMES * FRAME_US
         if m:
             self._rec.extend(q, m)
         if code == STOP_AFTER_LOOP:  # that frame's Python after its loop

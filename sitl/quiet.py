@@ -180,19 +180,25 @@ class QuietFrames:
         self.spt = np.zeros((MAX_FRAMES, 4))  # t, set-point position
         self.out = np.zeros(4, dtype=np.int64)
         self.q = np.zeros(Q_LEN)
+        self.holding = True  # whether the last run's commander held (False: not worth trying again at once)
 
     def run(self, limit: int) -> tuple[int, int]:
         """At most `limit` frames: (frames flown whole, the next frame's STOP_*); (0, STOP_BEFORE)
-        where the next one is not quiet. Records of the whole frames: rec/rot/spt[:out[...]]."""
+        where the next one is not quiet (`holding` False: the commander's step would not hold).
+        Records of the whole frames: rec/rot/spt[:out[...]]."""
         sim = self.sim
         ls, world, cmd = sim.lockstep, sim.world, sim.commander
         t = world.t_us
-        n = min(limit, MAX_FRAMES, ls.frames_to_sync(), self._bound(t))
-        intake = ls.compiled_gated_intake()
-        if n < 2 or type(intake) is not GatedIntake or sim._loadcells_seen is None:
+        self.holding = True
+        if limit < 2:
             return 0, STOP_BEFORE
         plan = hold_plan(cmd, t)
         if plan is None:
+            self.holding = False
+            return 0, STOP_BEFORE
+        n = min(limit, MAX_FRAMES, ls.frames_to_sync(), self._bound(t))
+        intake = ls.compiled_gated_intake()
+        if n < 2 or type(intake) is not GatedIntake or sim._loadcells_seen is None:
             return 0, STOP_BEFORE
         h, cycle = plan
         self._load(intake)

@@ -44,10 +44,16 @@ def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
     fc, fs, health = cmd.fc, cmd.failsafes, cmd.health
     if cmd._sticks is not None:
         return None
+    armed = fc.armed
+    level = armed and cmd.vehicle in RIG_VEHICLES and cmd.mode is Mode.STABILIZE  # never in flight: no failsafes
+    if armed and not level and (cmd.vehicle != "quad" or cmd.mode not in HOLD_MODES or cmd.taking_off or cmd.landed
+                                or cmd._blind or cmd._velocity is not None or fs.mocap_lost or fs.gcs_lost
+                                or fs.last_mocap_us is None):  # the checks that fail most first: take-off, landing
+        return None
     h = np.zeros(H_LEN)
     if cmd.setpoint is not None:
         h[H_SP : H_SP + 3], h[H_HAS_SP] = cmd.setpoint.position, 1.0
-    if not fc.armed:  # the step only keeps the time
+    if not armed:  # the step only keeps the time
         h[H_KIND] = IDLE
         return h, ()
     if not cmd._t_us or t_us - cmd._t_us != FRAME_US or health.fence_on:
@@ -56,16 +62,13 @@ def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
         return None
     if fc.failed_motor != cmd._failed_motor:
         return None
-    if cmd.vehicle in RIG_VEHICLES and cmd.mode is Mode.STABILIZE:  # never in flight: no failsafe checks
+    if level:
         thrust = float(cmd.params["ATT_THR_DEF"])
         if thrust < 0.0:
             return None
         h[H_KIND], h[H_YAW], h[H_THRUST] = LEVEL, cmd._yaw, thrust
         h[H_LANDED], h[H_HOME_Z] = cmd.landed, cmd.home[2]
         return h, ()
-    if (cmd.vehicle != "quad" or cmd.mode not in HOLD_MODES or cmd.landed or cmd._blind or cmd.taking_off
-            or cmd._velocity is not None or fs.mocap_lost or fs.gcs_lost or fs.last_mocap_us is None):
-        return None
     lim, dt = cmd._limits_now, max(0.0, (t_us - cmd._t_us) * 1e-6)
     goal, lim_memo, dt_memo = cmd._memo_of
     limits_of = (False, cmd._speed_xy, cmd._speed_up, cmd._speed_dn)  # Commander._limits, not landing
