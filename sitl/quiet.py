@@ -164,13 +164,14 @@ def run_quiet(k, f, g, h, q, lc_ring, lc_state, lc_cur, lc_slot, rec, rot, spt, 
 
 
 class QuietFrames:
-    """`run_quiet` over a Sitl built for in-process use (no links, logs or NatNet), for a recorder
-    sampling rotors every `rotors_us` and the set-point every `setpoint_us`."""
+    """`run_quiet` over a Sitl built for in-process use (no logs or NatNet; no frame is quiet while a
+    link or a tlog is on: their telemetry is sent every frame), for a recorder sampling rotors every
+    `rotors_us` and the set-point every `setpoint_us`."""
 
     def __init__(self, sim, rotors_us: int, setpoint_us: int) -> None:
-        ep, cells = sim.endpoint, getattr(sim.world, "loadcells", None)
-        if sim.log is not None or sim.natnet is not None or ep.links or ep.tlog is not None or cells is None:
-            raise ValueError("quiet frames need the in-process SITL: no links, logs or NatNet")
+        cells = getattr(sim.world, "loadcells", None)
+        if sim.log is not None or sim.natnet is not None or cells is None:
+            raise ValueError("quiet frames need the in-process SITL: no logs or NatNet")
         self.sim, self.rotors_us, self.setpoint_us = sim, rotors_us, setpoint_us
         d = cells.delivery
         self._lc = (cells.ring, d.state, d.cursor, d.slot)
@@ -192,7 +193,8 @@ class QuietFrames:
         self.holding = True
         if limit < 2:
             return 0, STOP_BEFORE
-        plan = hold_plan(cmd, t)
+        ep = sim.endpoint
+        plan = None if ep.links or ep.tlog is not None else hold_plan(cmd, t)  # a link or tlog reads every frame
         if plan is None:
             self.holding = False
             return 0, STOP_BEFORE

@@ -54,10 +54,40 @@ def _worker_signals() -> None:
 ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def _local(todo: list[Task], workers: int) -> Iterator[tuple[Task, list[dict] | BaseException]]:
+WARM_US = 200_000  # a warm-up flight: simulated time enough for the frames one by one and a quiet run
+
+
+def _warm() -> None:
+    """A worker's start-up before its first task: the task function's imports (this module's), the
+    compiled code loaded from numba's cache, a vehicle's set-up, as the first task would pay them."""
+    from mission import protocols
+    from mission.direct_vehicle import DirectVehicle
+
+    with DirectVehicle(protocols.get("hover-over-fan"), 0) as v:
+        v.run_until(WARM_US)
+
+
+def start_local(workers: int) -> ProcessPoolExecutor:
+    """The local worker processes, started now and warming up (`_warm`) while the parent goes on
+    (the spec's checks, the store): a spawned worker's start-up is ~3 s of CPU (bench/sweep.py)."""
     for name in ONE_THREAD:
         os.environ.setdefault(name, "1")
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_signals)
+    for _ in range(workers):  # each submit starts a worker (ProcessPoolExecutor starts them on demand)
+        pool.submit(_warm)
+    return pool
+
+
+def stop_local(pool: ProcessPoolExecutor) -> None:
+    """Stop the workers now, warming up or not (a sweep that flies nothing: a bad spec, an --out in use)."""
+    for p in multiprocessing.active_children():
+        p.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _local(todo: list[Task], workers: int, pool: ProcessPoolExecutor | None = None
+           ) -> Iterator[tuple[Task, list[dict] | BaseException]]:
+    pool = pool or start_local(workers)
     pending: dict = {}
     try:
         pending = {pool.submit(fly_task, t): t for t in todo}
@@ -117,13 +147,15 @@ def _ray(todo: list[Task], workers: int, address: str) -> Iterator[tuple[Task, l
 
 
 def run(tasks: list[Task], store: Store, workers: int, ray_address: str | None = None, progress: bool = True,
-        on_error: Callable[[Task, BaseException], None] = lambda t, e: None) -> int:
-    """Fly every task not yet recorded; the number that failed (each reported through on_error)."""
+        on_error: Callable[[Task, BaseException], None] = lambda t, e: None,
+        pool: ProcessPoolExecutor | None = None) -> int:
+    """Fly every task not yet recorded; the number that failed (each reported through on_error).
+    `pool`: local workers already started (start_local), used and shut down here."""
     store.clean()
     done = store.done()
     todo = [t for t in tasks if t.key not in done]
     per_task = len(tasks[0].controllers) if tasks else 0
-    results = _ray(todo, workers, ray_address) if ray_address else _local(todo, workers)
+    results = _ray(todo, workers, ray_address) if ray_address else _local(todo, workers, pool)
     failed = 0
     code = version.sources_hash()
     t0 = time.monotonic()

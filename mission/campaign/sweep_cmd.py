@@ -35,8 +35,7 @@ def run(args) -> int:
         print(f"error: {why}", file=sys.stderr)
         return 1
     from mission import precompile
-    from mission.campaign import report, runner, spec, version
-    from mission.campaign.table import Store
+    from mission.campaign import runner
 
     if args.resume and args.out is None:
         print("error: --resume needs the --out folder of the sweep to carry on", file=sys.stderr)
@@ -45,6 +44,19 @@ def run(args) -> int:
         print("error: --allow-code-change goes with --resume", file=sys.stderr)
         return 2
     precompile.ensure(progress=not args.quiet)  # first: the spec's checks build worlds, which compiles them alone
+    # the local workers start now: their start-up overlaps the spec's checks; stopped if nothing flies
+    pool = runner.start_local(args.workers) if args.ray is None else None
+    try:
+        return _sweep(args, pool)
+    finally:
+        if pool is not None:
+            runner.stop_local(pool)  # after a sweep, its workers are gone already
+
+
+def _sweep(args, pool) -> int:
+    from mission.campaign import report, runner, spec, version
+    from mission.campaign.table import Store
+
     try:
         sweep = spec.load(args.spec)
     except spec.SpecError as e:
@@ -76,7 +88,7 @@ def run(args) -> int:
     # Python then leaves it ignored, and the stop the sweep promises would never come
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        failed = runner.run(tasks, store, args.workers, args.ray, not args.quiet, on_error)
+        failed = runner.run(tasks, store, args.workers, args.ray, not args.quiet, on_error, pool)
     except runner.RunFailed as e:  # no Ray, no cluster: a failure at run time, nothing flown
         print(f"error: {e}", file=sys.stderr)
         return 1
