@@ -194,7 +194,9 @@ class QuietFrames:
         if limit < 2:
             return 0, STOP_BEFORE
         ep = sim.endpoint
-        plan = None if ep.links or ep.tlog is not None else hold_plan(cmd, t)  # a link or tlog reads every frame
+        # a link or tlog reads every frame's telemetry; texts queued (a request, a knob) leave with a whole frame's
+        busy = ep.links or ep.tlog is not None or cmd.texts or ep._texts
+        plan = None if busy else hold_plan(cmd, t)
         if plan is None:
             self.holding = False
             return 0, STOP_BEFORE

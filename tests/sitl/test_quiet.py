@@ -6,7 +6,8 @@ controller's and the world's arrays, the commander, its health monitors and fail
 input and gate, the battery, the load-cell reader, the lockstep's frame count) bit for bit.
 
 The script asks for things mid-hold, where a run would be under way: a gain change, a load-cell
-fault (its ADC saturates: the run stops after that frame's loop), a mode change, a frozen mocap
+fault (its ADC saturates: the run stops after that frame's loop), a mode change and a SIM_ knob
+past the vehicle's API (their texts leave with the next frame's telemetry either way), a frozen mocap
 stream (the intake hands frames over: a run stops inside the frame), a stream that stops (the
 hold ends inside a frame once the mocap is no longer fresh), a battery limit above the bus
 voltage (its timer runs out: a run stops before the frame that sets the verdict) and the landing
@@ -19,13 +20,14 @@ import collections
 import numpy as np
 import pytest
 
+from flightstack.commander.modes import Mode
 from mission import protocols
 from mission.direct_vehicle import DirectVehicle
 from sitl import quiet
 
 # (simulated s, what): requests at the instant run_until reaches
 SCRIPT = [(7.0, ("param", "POS_XY_P", 1.2)), (9.0, ("param", "SIM_LC_FTYPE", 3)), (9.0, ("param", "SIM_LC_FAIL", 2)),
-          (11.5, ("mode", "LOITER")), (13.0, ("param", "SIM_MOCAP_FAIL", 2)), (13.3, ("param", "SIM_MOCAP_FAIL", 0)),
+          (11.5, ("commander", "LOITER")), (12.0, ("knob", "SIM_MOCAP_LAT", 0.0)), (13.0, ("param", "SIM_MOCAP_FAIL", 2)), (13.3, ("param", "SIM_MOCAP_FAIL", 0)),
           (14.0, ("param", "SIM_MOCAP_FAIL", 1)), (14.8, ("param", "SIM_MOCAP_FAIL", 0)),
           (16.0, ("param", "BATT_LOW_TIMER", 1.5)), (16.0, ("param", "BATT_LOW_VOLT", 20.0)), (19.0, ("mode", "LAND"))]
 
@@ -56,6 +58,8 @@ def _fly(use_quiet: bool, rig: bool = False) -> tuple[list[str], object, object]
     try:
         v.set_param("FS_EKF_ACTION", 0)  # the mocap's loss is announced, not landed on
         v.set_mode("STABILIZE" if rig else "GUIDED")
+        v.run_until(500_000)
+        v.sim.params.set("SIM_MOCAP_LAT", 0.0)  # a knob past the vehicle's API while disarmed: its text waits
         v.run_until(1_000_000)
         states.append(_state(v))
         v.arm()
@@ -64,7 +68,14 @@ def _fly(use_quiet: bool, rig: bool = False) -> tuple[list[str], object, object]
         for t_s, (kind, *what) in RIG_SCRIPT if rig else SCRIPT:
             v.run_until(int(t_s * 1e6))
             states.append(_state(v))
-            v.set_param(*what) if kind == "param" else v.set_mode(*what)
+            if kind == "param":
+                v.set_param(*what)
+            elif kind == "mode":
+                v.set_mode(*what)
+            elif kind == "commander":  # past the vehicle's API: the commander's text waits for a whole frame
+                v.sim.commander.set_mode(Mode[what[0]])
+            else:  # a SIM_ knob past the vehicle's API: its announcement too
+                v.sim.params.set(*what)
         v.run_until(12_000_000) if rig else v.wait_disarmed()
         states.append(_state(v))
         return states, v.record("thrust", ()), v.motor_commands()
@@ -119,6 +130,9 @@ def test_quiet_runs_fly_the_frames_of_sitl_step_to_the_bit(flights):
     # the script's events happened (so the comparison covers them): the saturated ADC's bypass, the
     # frozen stream's rejections, the battery failsafe and its landing
     assert any("load cell 1 ADC SATURATED" in s for s in texts), texts
+    assert (510_000, "SIM: mocap latency +0 ms at t_us=500000") in python[1].texts, python[1].texts
+    assert (11_510_000, "Mode LOITER") in python[1].texts, python[1].texts
+    assert (12_010_000, "SIM: mocap latency +0 ms at t_us=12000000") in python[1].texts, python[1].texts
     assert any("EKF failsafe: mocap position lost" in s for s in texts), texts
     assert any("Battery failsafe" in s for s in texts) and "Landed: disarming" in texts[-1], texts
 
