@@ -212,7 +212,7 @@ class QuietFrames:
         m, code = int(out[O_FRAMES]), int(out[O_CODE])
         stepped = m + (code == STOP_AFTER_LOOP)  # frames whose commander step ran
         if stepped:
-            hold_commit(cmd, h, cycle, t + (stepped - 1) * FRAME_US)
+            hold_commit(cmd, h, cycle, t + (stepped - 1) * FRAME_US, stepped)
             sim.endpoint.t_us = t + m * FRAME_US  # as a whole frame's telemetry or the next one's poll leaves it
         if q[Q_ACCEPTED] > 0.0:
             intake._accepted(int(q[Q_ACCEPTED]))

@@ -21,14 +21,17 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.commander.commander import ON_GROUND_ALT_M, TRIM_TAU_S
+from flightstack.commander.carrot_step import same_bits, shape_to_goal
+from flightstack.commander.commander import LAND_PUSH_M, ON_GROUND_ALT_M, ON_GROUND_VZ, TRIM_TAU_S
 from flightstack.commander.modes import RIG_VEHICLES, Mode
-from flightstack.commander.trajectory import Lead
+from flightstack.commander.trajectory import Carrot, Lead
 from flightstack.scheduler import FRAME_US
 from flightstack.types import PositionSetpoint
 
 HOLD_MODES = frozenset({Mode.GUIDED, Mode.LOITER, Mode.ALT_HOLD, Mode.POSHOLD, Mode.BRAKE})
-IDLE, LEVEL, POSITION = 0, 1, 2  # disarmed; a rig armed in STABILIZE (level at ATT_THR_DEF); holding a position
+# disarmed; a rig armed in STABILIZE (level at ATT_THR_DEF); holding a position (the carrot in its cycle);
+# flying to a goal or landing (the carrot shaped every frame)
+IDLE, LEVEL, POSITION, MOVING = 0, 1, 2, 3
 # the hold array h (float64)
 H_KIND, H_FUSED, H_LOST_US, H_STALE_US, H_A, H_DT = 0, 1, 2, 3, 4, 5  # newest fused mocap exposure (us); limits; gains
 H_TRIM, H_MASS, H_DELTA, H_INT, H_KP, H_KI, H_YAW = 6, 8, 9, 12, 15, 18, 21
@@ -36,19 +39,26 @@ H_NCYC, H_PHASE, H_CYC = 22, 23, 24  # carrots in the cycle, the one flown last,
 H_SP = H_CYC + 18  # out: the last set-point's position
 H_HAS_SP = H_SP + 3  # 1: the commander has a set-point (POSITION's, or one IDLE and LEVEL leave as it is)
 H_LANDED, H_HOME_Z, H_THRUST = H_SP + 4, H_SP + 5, H_SP + 6  # LEVEL: landed, home's z, ATT_THR_DEF
-H_LEN = H_SP + 7
+H_GOAL, H_LIM = H_SP + 7, H_SP + 10  # MOVING: the goal; speed_xy, speed_up, speed_dn, accel_xy, accel_z
+H_RADIUS, H_TAKING_OFF, H_LANDING = H_SP + 15, H_SP + 16, H_SP + 17  # CMD_WP_RADIUS; flags
+# MOVING: the carrots the memo compares a new one with (H_NW of them, the newer at H_W + 9), the
+# carrot now, the next one
+H_NW, H_W, H_C, H_NEW = H_SP + 18, H_SP + 19, H_SP + 37, H_SP + 46
+H_LEN = H_SP + 55
 
 
 def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
-    """(h, the cycle's carrots) if the commander's step at t_us holds (module doc), else None."""
+    """(h, the cycle's carrots, or for MOVING whether the memo is kept) if the commander's step at
+    t_us holds (module doc), else None."""
     fc, fs, health = cmd.fc, cmd.failsafes, cmd.health
     if cmd._sticks is not None:
         return None
     armed = fc.armed
     level = armed and cmd.vehicle in RIG_VEHICLES and cmd.mode is Mode.STABILIZE  # never in flight: no failsafes
-    if armed and not level and (cmd.vehicle != "quad" or cmd.mode not in HOLD_MODES or cmd.taking_off or cmd.landed
+    landing = cmd.mode is Mode.LAND
+    if armed and not level and (cmd.vehicle != "quad" or not (landing or cmd.mode in HOLD_MODES) or cmd.landed
                                 or cmd._blind or cmd._velocity is not None or fs.mocap_lost or fs.gcs_lost
-                                or fs.last_mocap_us is None):  # the checks that fail most first: take-off, landing
+                                or fs.last_mocap_us is None):
         return None
     h = np.zeros(H_LEN)
     if cmd.setpoint is not None:
@@ -70,24 +80,41 @@ def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
         h[H_LANDED], h[H_HOME_Z] = cmd.landed, cmd.home[2]
         return h, ()
     lim, dt = cmd._limits_now, max(0.0, (t_us - cmd._t_us) * 1e-6)
+    limits_of = (landing, cmd._speed_xy, cmd._speed_up, cmd._speed_dn)  # Commander._limits
+    if cmd._gains is None or cmd._carrot is None or cmd._limits_of != limits_of or not dt > 0.0:
+        return None
     goal, lim_memo, dt_memo = cmd._memo_of
-    limits_of = (False, cmd._speed_xy, cmd._speed_up, cmd._speed_dn)  # Commander._limits, not landing
-    if (cmd._gains is None or cmd._carrot is None or cmd._limits_of != limits_of or goal is not cmd._goal
-            or lim_memo is not lim or dt != dt_memo):
-        return None
-    cycle = _cycle(cmd._memo, cmd._carrot)
-    if cycle is None:
-        return None
+    kept = not landing and goal is cmd._goal and lim_memo is lim and dt == dt_memo  # the memo is looked up
+    cycle = _cycle(cmd._memo, cmd._carrot) if kept else None
     p = cmd._p
-    h[H_KIND], h[H_HAS_SP] = POSITION, 1.0
+    if cycle is not None:
+        if cmd.taking_off:  # held, but not yet within CMD_WP_RADIUS of the take-off height: one by one
+            return None
+        h[H_KIND], h[H_NCYC] = POSITION, len(cycle)
+        for i, c in enumerate(cycle):
+            h[H_CYC + 9 * i : H_CYC + 9 * i + 9] = c.position + c.velocity + c.accel
+    elif kept and any(was is cmd._carrot for was, _ in cmd._memo):
+        return None  # a memo hit that does not close a cycle: flown one by one
+    else:
+        c = cmd._carrot
+        g = (cmd._goal[0], cmd._goal[1], cmd.home[2] + LAND_PUSH_M) if landing else cmd._goal  # _update_goal
+        h[H_KIND], h[H_GOAL : H_GOAL + 3] = MOVING, g
+        h[H_LIM : H_LIM + 5] = lim.speed_xy, lim.speed_up, lim.speed_dn, lim.accel_xy, lim.accel_z
+        h[H_RADIUS], h[H_TAKING_OFF], h[H_LANDING] = p["CMD_WP_RADIUS"], cmd.taking_off, landing
+        h[H_HOME_Z] = cmd.home[2]
+        was = [w for w, _ in cmd._memo] if kept else []
+        h[H_NW] = len(was)
+        for i, w in enumerate(was):
+            h[H_W + 9 * (i + 2 - len(was)) : H_W + 9 * (i + 3 - len(was))] = w.position + w.velocity + w.accel
+        h[H_C : H_C + 9] = c.position + c.velocity + c.accel
+        cycle = (kept,)
+    h[H_HAS_SP] = 1.0
     h[H_FUSED], h[H_LOST_US], h[H_STALE_US] = fs.last_mocap_us, p["FS_EKF_TIMEOUT"] * 1e6, p["EST_DR_TIME"] * 1e6
     h[H_A], h[H_DT] = min(1.0, dt / TRIM_TAU_S), dt
     h[H_TRIM : H_TRIM + 2], h[H_MASS] = cmd._trim, cmd._mass
     h[H_DELTA : H_DELTA + 3], h[H_INT : H_INT + 3] = cmd._lead.delta, cmd._lead.integral
     h[H_KP : H_KP + 3], h[H_KI : H_KI + 3] = cmd._gains
-    h[H_YAW], h[H_NCYC] = cmd._yaw, len(cycle)
-    for i, c in enumerate(cycle):
-        h[H_CYC + 9 * i : H_CYC + 9 * i + 9] = c.position + c.velocity + c.accel
+    h[H_YAW] = cmd._yaw
     return h, cycle
 
 
@@ -102,8 +129,9 @@ def _cycle(memo, c) -> tuple | None:
     return (c, nxt) if back is c else None
 
 
-def hold_commit(cmd, h: np.ndarray, cycle: tuple, t_us: int) -> None:
-    """The state after the held frames, the last of them at t_us, into the commander (as its steps leave it)."""
+def hold_commit(cmd, h: np.ndarray, cycle: tuple, t_us: int, steps: int) -> None:
+    """The state after `steps` held frames, the last of them at t_us, into the commander (as its steps
+    leave it)."""
     v = h.tolist()
     cmd._t_us = t_us
     if v[H_KIND] == IDLE:
@@ -115,9 +143,36 @@ def hold_commit(cmd, h: np.ndarray, cycle: tuple, t_us: int) -> None:
         return
     cmd._trim, cmd._mass = (v[H_TRIM], v[H_TRIM + 1]), v[H_MASS]
     cmd._lead = Lead(tuple(v[H_DELTA : H_DELTA + 3]), tuple(v[H_INT : H_INT + 3]))
-    cmd._carrot = cycle[int(v[H_PHASE])]
+    if v[H_KIND] == MOVING:
+        _commit_carrots(cmd, v, cycle, steps)
+    else:
+        cmd._carrot = cycle[int(v[H_PHASE])]
     cmd.setpoint = PositionSetpoint(t_us, tuple(v[H_SP : H_SP + 3]), cmd._carrot.velocity, cmd._yaw)
     cmd._ground_since = None  # _detect_landing, not landing
+
+
+def _commit_carrots(cmd, v: list, plan: tuple, steps: int) -> None:
+    """A MOVING run's carrots into the commander: the last, and `Commander._shaped`'s memo as its
+    steps leave it (the carrots of the last two steps; LAND makes a new goal every step)."""
+    (kept,) = plan
+    c = H_C
+    last = Carrot(tuple(v[c : c + 3]), tuple(v[c + 3 : c + 6]), tuple(v[c + 6 : c + 9]))
+    before = cmd._carrot if steps == 1 else _carrot_at(v, H_W + 9)  # the newer remembered one: the step's start
+    if steps == 1:
+        memo = (list(cmd._memo) if kept else [])[-1:] + [(before, last)]
+    else:
+        older = cmd._carrot if steps == 2 else _carrot_at(v, H_W)
+        memo = [(older, before), (before, last)]
+    if v[H_LANDING] > 0.5:  # the memo cleared by every step's new goal
+        cmd._goal = (cmd._goal[0], cmd._goal[1], cmd.home[2] + LAND_PUSH_M)
+        memo = memo[-1:]
+    cmd._memo[:] = memo
+    cmd._memo_of = (cmd._goal, cmd._limits_now, v[H_DT])
+    cmd._carrot = last
+
+
+def _carrot_at(v: list, i: int) -> Carrot:
+    return Carrot(tuple(v[i : i + 3]), tuple(v[i + 3 : i + 6]), tuple(v[i + 6 : i + 9]))
 
 
 @njit(cache=True)
@@ -137,6 +192,8 @@ def hold_frame(h, f, t_us):
     age = t_us - h[H_FUSED]
     if age > h[H_LOST_US] or age > h[H_STALE_US]:  # the EKF failsafe's loss, or the dead-reckoning limit
         return False
+    if kind == MOVING and not _moving_step(h, f.kf_x):
+        return False
     a = h[H_A]
     roll, pitch = (o.att[0], o.att[1]) if o.imu >= 0.5 else (0.0, 0.0)
     h[H_TRIM] = h[H_TRIM] + a * (roll - h[H_TRIM])
@@ -149,9 +206,17 @@ def hold_frame(h, f, t_us):
     m = total / sf if sf > 1.0 else 0.0  # descent.lift_mass
     if m > 0.0:
         h[H_MASS] += a * (m - h[H_MASS])
-    phase = (np.int64(h[H_PHASE]) + 1) % np.int64(h[H_NCYC])
-    h[H_PHASE] = phase
-    c = H_CYC + 9 * phase
+    if kind == MOVING:  # the carrots move on: the newer remembered one, the one now, the new one
+        if h[H_NW] > 0.5:
+            h[H_W : H_W + 9] = h[H_W + 9 : H_W + 18]
+        h[H_W + 9 : H_W + 18] = h[H_C : H_C + 9]
+        h[H_NW] = min(h[H_NW] + 1.0, 2.0)
+        h[H_C : H_C + 9] = h[H_NEW : H_NEW + 9]
+        c = H_C
+    else:
+        phase = (np.int64(h[H_PHASE]) + 1) % np.int64(h[H_NCYC])
+        h[H_PHASE] = phase
+        c = H_CYC + 9 * phase
     dt = h[H_DT]
     for i in range(3):  # trajectory.lead, then the set-point
         s, kp = h[H_INT + i], h[H_KP + i]
@@ -162,4 +227,27 @@ def hold_frame(h, f, t_us):
         o.sp_vel[i] = h[c + 3 + i]
     o.sp_yaw = h[H_YAW]
     o.pos_sp = 1.0
+    return True
+
+
+@njit(cache=True)
+def _moving_step(h, kx):
+    """The MOVING step's goal and carrot (Commander._update_goal, _shaped, _detect_landing): the
+    next carrot into h[H_NEW:]; False (h unchanged but for it) where the step would do more: the
+    take-off reached, a touchdown, a carrot the memo has seen (it then closes a cycle)."""
+    if h[H_TAKING_OFF] > 0.5 and abs(kx[2, 0] - h[H_GOAL + 2]) < h[H_RADIUS]:
+        return False
+    if h[H_LANDING] > 0.5 and h[H_HOME_Z] - kx[2, 0] < ON_GROUND_ALT_M and abs(kx[2, 1]) < ON_GROUND_VZ:
+        return False
+    c = H_C
+    p, v, acc = shape_to_goal(h[c], h[c + 1], h[c + 2], h[c + 3], h[c + 4], h[c + 5], h[H_GOAL], h[H_GOAL + 1],
+                              h[H_GOAL + 2], h[H_LIM], h[H_LIM + 1], h[H_LIM + 2], h[H_LIM + 3], h[H_LIM + 4],
+                              h[H_DT])  # fmt: skip
+    for i in range(3):
+        h[H_NEW + i], h[H_NEW + 3 + i], h[H_NEW + 6 + i] = p[i], v[i], acc[i]
+    if h[H_LANDING] < 0.5:  # the memo's remembered carrots (LAND's new goal clears it every step)
+        if h[H_NW] > 0.5 and same_bits(h, H_NEW, H_W + 9):
+            return False
+        if h[H_NW] > 1.5 and same_bits(h, H_NEW, H_W):
+            return False
     return True
