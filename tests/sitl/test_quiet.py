@@ -27,7 +27,8 @@ from sitl import quiet
 
 # (simulated s, what): requests at the instant run_until reaches
 SCRIPT = [(7.0, ("param", "POS_XY_P", 1.2)), (9.0, ("param", "SIM_LC_FTYPE", 3)), (9.0, ("param", "SIM_LC_FAIL", 2)),
-          (11.5, ("commander", "LOITER")), (12.0, ("knob", "SIM_MOCAP_LAT", 0.0)), (13.0, ("param", "SIM_MOCAP_FAIL", 2)), (13.3, ("param", "SIM_MOCAP_FAIL", 0)),
+          (11.5, ("commander", "LOITER")), (12.0, ("knob", "SIM_MOCAP_LAT", 0.0)),
+          (13.0, ("param", "SIM_MOCAP_FAIL", 2)), (13.3, ("param", "SIM_MOCAP_FAIL", 0)),
           (14.0, ("param", "SIM_MOCAP_FAIL", 1)), (14.8, ("param", "SIM_MOCAP_FAIL", 0)),
           (16.0, ("param", "BATT_LOW_TIMER", 1.5)), (16.0, ("param", "BATT_LOW_VOLT", 20.0)), (19.0, ("mode", "LAND"))]
 
@@ -41,7 +42,8 @@ def _state(v: DirectVehicle) -> str:
     commander = {k: x for k, x in vars(cmd).items() if k not in skip}
     fs = cmd.failsafes
     rest = (fs.last_gcs_us, fs.last_mocap_us, fs.gcs_lost, fs.mocap_lost, b._t_us, b._current, b._voltage, b._mah,
-            b._below_since, b._reason, health.lc_faults, health.avoiding, health.breached, health.log, tuple(gate.counts), gate._prev_pose, gate._repeats,
+            b._below_since, b._reason, health.lc_faults, health.avoiding, health.breached, health.log,
+            tuple(gate.counts), gate._prev_pose, gate._repeats,
             dict(ep.mocap.last_t_us), ep.builder.innovation, ep.builder.power, ep.t_us, sim._loadcells_seen,
             sim.world.loadcells.delivery.read, sim.lockstep.frames, sim.world.t_us)
     return repr((arrays, commander, rest))
