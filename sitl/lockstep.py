@@ -7,6 +7,8 @@
     r.t_us            simulated time, integer us (the world's clock)
     r.step_frame()    one outer-loop period: samples -> supervisor -> outer step -> ticks
     r.run_until(t_us) frames until r.t_us >= t_us
+    r.after_frame()   step_frame's tail after the loop (the count, World.sync when due), for a
+                      runner that flew the frame's compiled part itself (sitl/quiet.py)
     r.frames          frames run
     r.counts          (thrust-loop steps, load-cell rounds) run by the controller's frame
 
@@ -252,9 +254,25 @@ class Lockstep:
                 self.supervisor(t, self.fc)
         if not run_frame(w.kernel, self.fc.frame, t, fused):
             raise RuntimeError(_OVERRUN)
+        self.after_frame()
+
+    def after_frame(self) -> None:
+        """A frame's end after its closed loop: counted, the world synced when due (step_frame's
+        tail; sitl/quiet.py runs frames up to here)."""
         self.frames += 1
         if self.frames % SYNC_FRAMES == 0:
-            w.sync()
+            self.world.sync()
+
+    def frames_to_sync(self) -> int:
+        """Frames up to and including the next one that ends with World.sync."""
+        return SYNC_FRAMES - self.frames % SYNC_FRAMES
+
+    def compiled_gated_intake(self):
+        """The controller's compiled intake object (`compiled_intake`) while the next frame's samples
+        go through it, else None."""
+        if self._gated is None or not self._compiled_intake or self.world.delivered_sensors() is None:
+            return None
+        return self._gated
 
     def run_until(self, t_us: int) -> None:
         while self.world.t_us < t_us:
