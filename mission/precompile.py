@@ -10,7 +10,9 @@ step, thrust loops, load-cell checks, the FC gyro and ESC intake). Then one of t
 joins the two halves, from their cache: the lockstep frame (`run_frame` and its intake) and the SITL
 mocap input's intake (`deliver_gated`), the only compiled entries of a vehicle (sitl.process.build_sim)
 besides the World's and the controller's own; once, not in each of the trial's two vehicles as they
-start side by side. A warm cache costs one index read. Measured cold (bench/coldstart.py;
+start side by side. A run flown in-process (`trial --direct`, every sweep's) also flies quiet frames
+(sitl/quiet.py `run_quiet`, the commander's hold and the recorder compiled): a third stage compiles
+those, after the join whose frame they call. A warm cache costs one index read. Measured cold (bench/coldstart.py;
 docs/architecture.md "The first run and the trial over MAVLink"): the halves ~30 s of CPU each,
 within a few per cent of each other, the join ~6 s.
 """
@@ -27,17 +29,23 @@ from pathlib import Path
 import numpy as np
 
 
-def warm() -> bool:
-    """Whether numba's cache holds the lockstep frame (the last thing a run compiles) for this
-    lockstep.py: its index file, where numba keeps it, no older than the source. Read from the file
-    system, so a warm start pays no numba import here."""
+def _cached(src: Path, function: str) -> bool:
+    """Whether numba's cache holds `function` of the source file `src`: its index file, where numba
+    keeps it, no older than the source."""
+    root = os.environ.get("NUMBA_CACHE_DIR")  # numba then caches only there, a folder per source folder
+    pattern = f"{src.stem}.{function}-*.nbi"
+    found = Path(root).glob(f"{src.parent.name}_*/{pattern}") if root else (src.parent / "__pycache__").glob(pattern)
+    return any(f.stat().st_mtime >= src.stat().st_mtime for f in found)
+
+
+def warm(quiet: bool = False) -> bool:
+    """Whether the cache holds the lockstep frame (the last thing a vehicle compiles) and, with
+    `quiet`, the quiet frames (the last of an in-process run). Read from the file system, so a warm
+    start pays no numba import here."""
     import sitl
 
-    src = Path(sitl.__file__).with_name("lockstep.py")
-    root = os.environ.get("NUMBA_CACHE_DIR")  # numba then caches only there, a folder per source folder
-    found = Path(root).glob("sitl_*/lockstep.run_frame-*.nbi") if root else (src.parent / "__pycache__").glob(
-        "lockstep.run_frame-*.nbi")
-    return any(f.stat().st_mtime >= src.stat().st_mtime for f in found)
+    folder = Path(sitl.__file__).parent
+    return _cached(folder / "lockstep.py", "run_frame") and (not quiet or _cached(folder / "quiet.py", "run_quiet"))
 
 
 def _world() -> None:
@@ -92,10 +100,23 @@ def _frame() -> None:
     deliver_gated(world.kernel, fc.frame, world.t_us, np.zeros(G_LEN))
 
 
+def _quiet() -> None:
+    """The quiet frames of a run flown in-process (sitl/quiet.py run_quiet and its callees: the
+    commander's hold and carrot, the battery count, the recorder), as mission.direct_vehicle flies
+    them from the first frame: a disarmed moment of the main job's vehicle."""
+    from mission.direct_vehicle import DirectVehicle
+    from mission.protocols import PROTOCOLS
+
+    with DirectVehicle(PROTOCOLS["hover-over-fan"], seed=1) as vehicle:
+        vehicle.run_until(200_000)
+
+
 # on two processes: the halves side by side, then what joins them, from their cache (all of it needs
-# both); bench/coldstart.py --compiles runs the parts in this order in one process
+# both), then for runs flown in-process their quiet frames, which call the join's frame;
+# bench/coldstart.py --compiles runs the parts in this order in one process
 STAGES = ((_world, _controller), (_frame,))
-PARTS = tuple(part for stage in STAGES for part in stage)
+QUIET_STAGE = (_quiet,)
+PARTS = tuple(part for stage in STAGES for part in stage) + QUIET_STAGE
 
 
 def _timed(part) -> tuple[str, float, float, float]:
@@ -105,9 +126,11 @@ def _timed(part) -> tuple[str, float, float, float]:
     return part.__name__.strip("_"), t0, time.perf_counter(), time.process_time() - c0
 
 
-def ensure(progress: bool = True) -> float:
-    """Fill a cold cache (no-op when warm); the seconds it took."""
-    if warm():
+def ensure(progress: bool = True, quiet: bool = False) -> float:
+    """Fill a cold cache (no-op when warm), with `quiet` also the quiet frames of runs flown
+    in-process; the seconds it took."""
+    stages = (() if warm() else STAGES) + ((QUIET_STAGE,) if quiet and not warm(True) else ())
+    if not stages:
         return 0.0
     t0 = time.perf_counter()
     if progress:
@@ -115,7 +138,7 @@ def ensure(progress: bool = True) -> float:
               "runs) on 2 processes, 65-80 s of CPU, about 40 s on 2 free cores...", file=sys.stderr, flush=True)
     # spawned, not forked: a fork of this process, whose pool threads already run, can start deadlocked
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
-        parts = [f.result() for stage in STAGES for f in [pool.submit(_timed, part) for part in stage]]
+        parts = [f.result() for stage in stages for f in [pool.submit(_timed, part) for part in stage]]
     took = time.perf_counter() - t0
     if progress:
         each = ", ".join(f"{name} {cpu:.1f} s CPU in {t1 - t0:.1f}-{t2 - t0:.1f} s" for name, t1, t2, cpu in parts)

@@ -60,7 +60,7 @@ def run(args) -> int:
         return root / name if args.name == ALL else root
 
     # first: checking --set builds the world, which would compile its half alone, in this process
-    precompile.ensure(progress=not args.quiet)
+    precompile.ensure(progress=not args.quiet, quiet=args.direct)
     try:
         results = run_trials(names, modes, args.runs, args.seed, folder, args.workers, args.direct, not args.quiet, settings,
                              args.mocap)

@@ -43,7 +43,7 @@ def run(args) -> int:
     if args.allow_code_change and not args.resume:
         print("error: --allow-code-change goes with --resume", file=sys.stderr)
         return 2
-    precompile.ensure(progress=not args.quiet)  # first: the spec's checks build worlds, which compiles them alone
+    precompile.ensure(progress=not args.quiet, quiet=True)  # quiet: its runs fly in-process; first: the spec's checks build worlds, which compiles them alone
     # the local workers start now: their start-up overlaps the spec's checks; stopped if nothing flies
     pool = runner.start_local(args.workers) if args.ray is None else None
     try:

@@ -25,3 +25,21 @@ def test_warm_reads_the_lockstep_frames_index_under_numba_cache_dir(tmp_path, mo
     (folder / "lockstep.deliver-115.py311.nbi").write_bytes(b"")
     index.unlink()
     assert not precompile.warm()  # another function's index is not the frame's
+
+
+def test_warm_with_quiet_also_needs_the_quiet_frames_index(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    folder = tmp_path / "sitl_0123abcd"
+    folder.mkdir()
+    late = Path(sitl.__file__).with_name("quiet.py").stat().st_mtime + 10
+    late = max(late, Path(sitl.__file__).with_name("lockstep.py").stat().st_mtime + 10)
+    frame = folder / "lockstep.run_frame-150.py311.nbi"
+    frame.write_bytes(b"")
+    os.utime(frame, (late, late))
+    assert precompile.warm() and not precompile.warm(quiet=True)  # a MAVLink trial's cache: no quiet frames
+    quiet = folder / "quiet.run_quiet-130.py311.nbi"
+    quiet.write_bytes(b"")
+    os.utime(quiet, (late, late))
+    assert precompile.warm(quiet=True)
+    frame.unlink()
+    assert not precompile.warm(quiet=True)  # the quiet frames call the lockstep frame
