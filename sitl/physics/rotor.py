@@ -268,10 +268,10 @@ def induced_velocity(p, t, climb):
     k1, k2, k3, k4 = p[P_VRS], p[P_VRS + 1], p[P_VRS + 2], p[P_VRS + 3]
     idle = vh2 <= 0.0
     c2 = 0.25 * climb * climb
-    climbing = -0.5 * climb + root(c2 + vh2)
+    s = root(c2 + vh2 if climb >= 0.0 else c2 - vh2)  # the momentum root of climb or of the windmill brake
+    climbing, brake = -0.5 * climb + s, -0.5 * climb - s
     vh = root(vh2)
     x = -climb / (1.0 if idle else vh)
-    brake = -0.5 * climb - root(c2 - vh2)
     ring = vh * (1.0 + x * (k1 + x * (k2 + x * (k3 + x * k4))))
     v = climbing if climb >= 0.0 else (brake if x >= 2.0 else ring)
     return 0.0 if idle else v

@@ -192,8 +192,8 @@ class SampledSensor:
 
     The World hands `state`, `params`, `noise.noise` and `ring` to the sensor's compiled sample
     function, calls `refill()` at least every `capacity_ticks` base ticks and polls in between.
-    Each sensor's `samples(rows)` turns ring rows (a 2-D array or a list of rows) into its typed
-    samples (flightstack.types).
+    Each sensor's `samples(rows)` turns ring rows (a 2-D array, as `Delivery.take` gives them) into
+    its typed samples (flightstack.types).
     """
 
     def __init__(self, params, state, rng, rate_hz, latency_s, noise_cols, ring_cols, block_ticks):
@@ -213,9 +213,7 @@ class SampledSensor:
     def refill(self) -> None:
         self.noise.refill(self.state)
 
-    def poll_rows(self, now_us: int) -> list[np.ndarray]:
-        return self.delivery.poll(now_us)
-
     def poll(self, now_us: int) -> list:
-        """The samples (flightstack.types) whose rows became visible by `now_us`, in write order."""
-        return self.samples(self.poll_rows(now_us))
+        """The samples (flightstack.types) whose rows became visible by `now_us`, in write order
+        (the rows as one block: a numpy copy per row cost as much as the sample made of it)."""
+        return self.samples(self.delivery.take(now_us))

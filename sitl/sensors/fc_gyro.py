@@ -75,5 +75,5 @@ class FcGyro(SampledSensor):
     def samples(self, rows) -> list[GyroSample]:
         """Samples of ring rows, stamped with the instant they describe."""
         c = RING_RATES
-        return [GyroSample(int(r[0]), (r[c], r[c + 1], r[c + 2])) for r in (row.tolist() for row in rows)]
+        return [GyroSample(int(r[0]), (r[c], r[c + 1], r[c + 2])) for r in rows.tolist()]
 

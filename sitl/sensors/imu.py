@@ -117,13 +117,8 @@ class Imu(SampledSensor):
         super().__init__(params, state, rng, params[P_RATE], params[P_LATENCY_US] * 1e-6, N_CH, RING_COLS, block_ticks)
 
     def samples(self, rows) -> list[ImuSample]:
-        """Samples of ring rows, stamped with the instant they describe."""
-        out = []
-        for row in rows:
-            r = row.tolist()
-            v = RING_VALUES
-            out.append(
-                ImuSample(t_us=int(r[0]), roll=r[v], pitch=r[v + 1], yaw=r[v + 2], rates=(r[v + 3], r[v + 4], r[v + 5]),
-                          accel=(r[v + 6], r[v + 7], r[v + 8]))
-            )  # fmt: skip
-        return out
+        """Samples of ring rows, stamped with the instant they describe (fields by position: t_us,
+        roll, pitch, yaw, rates, accel; keywords cost a frozen dataclass ~40 % more)."""
+        v = RING_VALUES
+        return [ImuSample(int(r[0]), r[v], r[v + 1], r[v + 2], (r[v + 3], r[v + 4], r[v + 5]), (r[v + 6], r[v + 7], r[v + 8]))
+                for r in rows.tolist()]  # fmt: skip

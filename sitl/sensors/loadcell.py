@@ -232,7 +232,7 @@ class LoadCells(SampledSensor):
         return tuple(self.state[S_ROTORS + NR * k + R_SAT] == 0.0 for k in range(self.n))
 
     def samples(self, rows) -> list[LoadCellSample]:
-        return [self._sample(row) for row in rows]
+        return [self._sample(row) for row in rows.tolist()]
 
     def poll_health(self, now_us: int) -> tuple[bool, ...] | None:
         """`poll` for a reader that needs only the newest sample's `healthy` (None: no new sample):
@@ -244,7 +244,7 @@ class LoadCells(SampledSensor):
         """A ring row's (a list's, as `Delivery.rows` gives it) per-cell ADC health flags."""
         return tuple([v != 0.0 for v in row[RING_HEALTHY : RING_HEALTHY + self.n]])
 
-    def _sample(self, row: np.ndarray) -> LoadCellSample:
+    def _sample(self, row: list[float]) -> LoadCellSample:
         n = self.n
         return LoadCellSample(
             t_us=int(row[0]),

@@ -104,9 +104,9 @@ class Mocap(SampledSensor):
         self.params[P_EXTRA_US] = round(seconds * 1e6)
 
     def samples(self, rows) -> list[MocapSample]:
-        """Frames of ring rows, stamped with their exposure time."""
+        """Frames of ring rows, stamped with their exposure time (fields by position: t_us, position, q)."""
         p, q = RING_POS, RING_Q
         return [
-            MocapSample(t_us=int(r[0]), position=(r[p], r[p + 1], r[p + 2]), q=(r[q], r[q + 1], r[q + 2], r[q + 3]))
-            for r in (row.tolist() for row in rows)
+            MocapSample(int(r[0]), (r[p], r[p + 1], r[p + 2]), (r[q], r[q + 1], r[q + 2], r[q + 3]))
+            for r in rows.tolist()
         ]

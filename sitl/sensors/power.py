@@ -81,5 +81,6 @@ class PowerMonitor(SampledSensor):
         )
 
     def samples(self, rows) -> list[PowerSample]:
-        """Readings of ring rows, stamped with the instant they describe."""
-        return [PowerSample(t_us=int(r[0]), voltage=r[RING_V], current=r[RING_I]) for r in (row.tolist() for row in rows)]
+        """Readings of ring rows, stamped with the instant they describe (fields by position: t_us,
+        voltage, current)."""
+        return [PowerSample(int(r[0]), r[RING_V], r[RING_I]) for r in rows.tolist()]
