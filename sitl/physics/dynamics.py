@@ -37,6 +37,7 @@ from sitl.physics.layout import (
     G_EFF,
     G_SPIN,
     G_X,
+    MAX_ROTORS,
     NX,
     P_CONTACT_H,
     P_COULOMB,
@@ -137,11 +138,15 @@ def rotor_lanes(x, p, g, a, bvx, bvy, bvz, w):
     iteration for a quad (vsqrtpd/vdivpd; docs/architecture.md "Keeping the compiled path cheap")."""
     n = g.shape[0]
     pt = rotor_params(p)
-    for i in range(n):
-        omega, climb, ux, uy = hub_flow(x, g, a, i, bvx, bvy, bvz)
-        w[W_OMEGA + i], w[W_CLIMB + i], w[W_UX + i], w[W_UY + i] = omega, climb, ux, uy
-        w[W_FLUCT + i], w[W_GE + i], w[W_EFF + i] = a[i, A_FLUCT], a[i, A_GE], g[i, G_EFF]
-    for i in range(n):
+    for i in range(MAX_ROTORS):  # (fixed trip counts: see derivative)
+        if i < n:
+            omega, climb, ux, uy = hub_flow(x, g, a, i, bvx, bvy, bvz)
+            w[W_OMEGA + i], w[W_CLIMB + i], w[W_UX + i], w[W_UY + i] = omega, climb, ux, uy
+            w[W_FLUCT + i], w[W_GE + i], w[W_EFF + i] = a[i, A_FLUCT], a[i, A_GE], g[i, G_EFF]
+        else:  # an absent rotor: a stopped one in still air (computed, never read)
+            w[W_OMEGA + i] = w[W_CLIMB + i] = w[W_UX + i] = w[W_UY + i] = w[W_FLUCT + i] = 0.0
+            w[W_GE + i] = w[W_EFF + i] = 1.0
+    for i in range(MAX_ROTORS):  # one vector iteration, no scalar remainder loop
         t, tilt, cos, nx, ny, hub, q, xd = rotor_aero(
             pt, w[W_OMEGA + i], w[W_CLIMB + i], w[W_UX + i], w[W_UY + i], w[W_FLUCT + i], w[W_GE + i], w[W_EFF + i]
         )
@@ -183,14 +188,21 @@ def beam_torque(p, theta, rate):
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def derivative(x, throttle, p, g, a, dx, w):
     """dx/dt of the plant at state x (in place into dx) for ESC throttles throttle[:n]; w is the
-    rotors' lanes (float64[NW] scratch, rotor_lanes)."""
+    rotors' lanes (float64[NW] scratch, rotor_lanes).
+
+    The per-rotor loops run MAX_ROTORS times with a check against n: LLVM unrolls a fixed trip count
+    fully, where it unrolled a loop to n 8-fold with a remainder loop, and the tick's code, which
+    did not fit the instruction cache, stays small (docs/architecture.md)."""
     n = g.shape[0]
     vbus = bus_voltage(p, throttle, x, n)
     fx = fy = fz = mx = my = mz = 0.0
     hz = 0.0  # rotors' angular momentum along body z
     bvx, bvy, bvz = rotate_inverse(x, X_Q, x[X_VEL], x[X_VEL + 1], x[X_VEL + 2])
     rotor_lanes(x, p, g, a, bvx, bvy, bvz, w)
-    for i in range(n):
+    for i in range(MAX_ROTORS):
+        if i >= n:
+            dx[X_OMEGA + i] = 0.0
+            continue
         rfx, rfy, rfz, rmx, rmy, rmz = hub_wrench(
             g, i, w[W_T + i], w[W_TILT + i], w[W_COS + i], w[W_NX + i], w[W_NY + i], w[W_HUB + i]
         )
@@ -206,8 +218,6 @@ def derivative(x, throttle, p, g, a, dx, w):
         mz += rmz + spin * p[P_LAMBDA] * motor_current(p, volts, omega)
         hz -= spin * p[P_IR] * omega  # counter-clockwise from above spins about -z (FRD)
         dx[X_OMEGA + i] = rotor_accel(p, volts, omega, drag)
-    for i in range(n, NX - X_OMEGA):
-        dx[X_OMEGA + i] = 0.0
     for k in range(6):
         dx[X_POS + k] = 0.0
     wp, wq, wr = x[X_RATE], x[X_RATE + 1], x[X_RATE + 2]
@@ -223,7 +233,9 @@ def derivative(x, throttle, p, g, a, dx, w):
         m = p[P_MASS]
         ax, ay, az = rotate(x, X_Q, fx, fy, fz)
         air_x = air_y = air_z = 0.0
-        for i in range(n):
+        for i in range(MAX_ROTORS):
+            if i >= n:
+                break
             air_x += a[i, A_AIR] / n
             air_y += a[i, A_AIR + 1] / n
             air_z += a[i, A_AIR + 2] / n
@@ -264,8 +276,9 @@ def midpoint_step(x, throttle, p, g, a, work):
     for j in range(NX):
         x[j] += h * dx[j]
     normalise(x, X_Q)
-    for i in range(g.shape[0]):
-        x[X_OMEGA + i] = max(x[X_OMEGA + i], 0.0)
+    for i in range(MAX_ROTORS):
+        if i < g.shape[0]:
+            x[X_OMEGA + i] = max(x[X_OMEGA + i], 0.0)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)

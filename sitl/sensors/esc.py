@@ -69,7 +69,7 @@ def load_esc_params(name: str = "esc", overrides: dict | None = None) -> np.ndar
     return p
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def encoded_speed(params, omega):
     """The speed (rad/s) the flight stack decodes from the ESC's packed electrical period."""
     if omega <= 0.0:
@@ -77,15 +77,17 @@ def encoded_speed(params, omega):
     pairs = params[P_PAIRS]
     period = math.floor(2.0 * math.pi * 1e6 / (omega * pairs) + 0.5)  # us per electrical revolution
     shift = 0
-    while period > params[P_BASE_MAX] * 2.0**shift + (2.0**shift - 1.0) and shift < params[P_SHIFT_MAX]:
+    scale = 1.0  # 2 ** shift, doubled with it (exact; a power per comparison cost ~a third of a reply)
+    while period > params[P_BASE_MAX] * scale + (scale - 1.0) and shift < params[P_SHIFT_MAX]:
         shift += 1
-    base = math.floor(period / 2.0**shift)
+        scale *= 2.0
+    base = math.floor(period / scale)
     if base > params[P_BASE_MAX]:
         return 0.0  # slower than the frame can carry: reads as stopped
-    return 2.0 * math.pi * 1e6 / (base * 2.0**shift * pairs)
+    return 2.0 * math.pi * 1e6 / (base * scale * pairs)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def esc_sample(state, params, noise, ring, t_us, x, a, thr, vbus, n):
     """If a reply is due at `t_us`, write each rotor's (speed, current, voltage) as read to the ring."""
     row, r = open_sample(state, params[P_RATE], params[P_LATENCY_US], noise, ring, t_us)
