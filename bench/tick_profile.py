@@ -31,8 +31,9 @@ from sitl.environment.fan import S_LEVEL, fan_compose, fan_disc_shape, fan_step
 from sitl.environment.plate import plate_cover, plate_step
 from sitl.environment.wind import wind_gusty, wind_step, wind_velocity
 from sitl.lockstep import Lockstep
+from sitl.fastmath import FASTMATH
 from sitl.physics import layout as L
-from sitl.physics.dynamics import derivative, ground_contact, hold_inputs, midpoint_step, rotor_wrench
+from sitl.physics.dynamics import derivative, ground_contact, hold_inputs, midpoint_step, rotor_lanes
 from sitl.physics.motor import bus_voltage, motor_current, rotor_accel
 from sitl.physics.plant import plant_outputs, plant_tick
 from sitl.physics.quaternion import rotate_inverse
@@ -101,7 +102,7 @@ def p_midpoint(k, thr, t0, n, out):
         midpoint_step(k.x, thr, k.p, k.g, k.a, k.work)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)  # (the world's flags: derivative is inlined here)
 def p_derivative(k, thr, t0, n, out):
     x, dx = k.x, k.work[1]
     for j in range(n):
@@ -109,28 +110,28 @@ def p_derivative(k, thr, t0, n, out):
         derivative(x, thr, k.p, k.g, k.a, dx, k.work[2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def p_aero(k, thr, t0, n, out):
-    """rotor_wrench (thrust with descent/VRS shape, translational lift, H-force, hub moment, torque) x n_rotors."""
-    x, p, g, a = k.x, k.p, k.g, k.a
+    """rotor_lanes (thrust with descent/VRS shape, translational lift, H-force, hub moment, torque)
+    for all rotors, as the derivative and the outputs run it."""
+    x, p, g, a, w = k.x, k.p, k.g, k.a, k.work[2]
     s = 0.0
     for j in range(n):
         x[L.X_VEL] += 1e-9
         bvx, bvy, bvz = rotate_inverse(x, L.X_Q, x[L.X_VEL], x[L.X_VEL + 1], x[L.X_VEL + 2])
-        for i in range(g.shape[0]):
-            r = rotor_wrench(x, p, g, a, i, bvx, bvy, bvz)
-            s += r[1] + r[4] + r[9]
+        rotor_lanes(x, p, g, a, bvx, bvy, bvz, w)
+        s += w[L.W_T] + w[L.W_Q + 1]
     out[0] = s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def p_motor(k, thr, t0, n, out):
     """Motor electrics: bus voltage, current, rotor acceleration x n_rotors."""
     x, p, g, a = k.x, k.p, k.g, k.a
     s = 0.0
     for j in range(n):
         x[L.X_OMEGA] += 1e-9
-        vbus = bus_voltage(p, thr, x[L.X_OMEGA :], g.shape[0])
+        vbus = bus_voltage(p, thr, x, g.shape[0])
         for i in range(g.shape[0]):
             s += motor_current(p, thr[i] * vbus, x[L.X_OMEGA + i]) + rotor_accel(p, thr[i] * vbus, x[L.X_OMEGA + i], a[i, L.A_TORQUE])
     out[0] = s
@@ -269,7 +270,7 @@ def main() -> None:
         ("  plant tick (fluct, hold, midpoint, contact, outputs)", p_plant, 10),
         ("    midpoint step (2 derivatives)", p_midpoint, 10),
         ("      derivative (one)", p_derivative, 20),
-        ("        rotor aero x4 (wrench)", p_aero, 30),
+        ("        rotor aero x4 (rotor_lanes)", p_aero, 30),
         ("        motor electrics x4", p_motor, 30),
         ("    band-pass fluctuation x4", p_fluct, 10),
         ("    hold inputs (air body, ground effect) x4", p_hold, 20),
