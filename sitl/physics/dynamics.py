@@ -157,7 +157,9 @@ def rotor_lanes(x, p, g, a, bvx, bvy, bvz, w):
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def hold_inputs(x, p, g, a):
     """Per-rotor inputs held over a tick, from state x: disc air velocity in body axes, ground effect."""
-    for i in range(g.shape[0]):
+    for i in range(MAX_ROTORS):  # (fixed trip counts: see derivative)
+        if i >= g.shape[0]:
+            break
         a[i, A_AIRB], a[i, A_AIRB + 1], a[i, A_AIRB + 2] = rotate_inverse(
             x, X_Q, a[i, A_AIR], a[i, A_AIR + 1], a[i, A_AIR + 2]
         )

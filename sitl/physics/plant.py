@@ -39,6 +39,7 @@ from sitl.physics.layout import (
     B_VOLT,
     B_VPREV,
     G_X,
+    MAX_ROTORS,
     NA,
     NB,
     NW,
@@ -64,8 +65,9 @@ from sitl.physics.vehicle import Vehicle
 def plant_tick(x, throttle, p, g, a, b, work, vrs_noise, row):
     """Advance the plant by P_DT in place; vrs_noise[row, i] is rotor i's fresh standard normal."""
     n = g.shape[0]
-    for i in range(n):
-        fluctuation_step(p, x[X_OMEGA + i], a, i, vrs_noise[row, i], p[P_DT])
+    for i in range(MAX_ROTORS):  # (fixed trip counts: sitl.physics.dynamics.derivative)
+        if i < n:
+            fluctuation_step(p, x[X_OMEGA + i], a, i, vrs_noise[row, i], p[P_DT])
     for k in range(3):
         b[B_VPREV + k] = x[X_VEL + k]
     hold_inputs(x, p, g, a)
@@ -90,7 +92,9 @@ def plant_outputs(x, throttle, p, g, a, b, dt, work):
     bvx, bvy, bvz = rotate_inverse(x, X_Q, x[X_VEL], x[X_VEL + 1], x[X_VEL + 2])
     w = work[2]
     rotor_lanes(x, p, g, a, bvx, bvy, bvz, w)
-    for i in range(n):
+    for i in range(MAX_ROTORS):
+        if i >= n:
+            break
         t, climb, xd, q = w[W_T + i], w[W_CLIMB + i], w[W_XD + i], w[W_Q + i]
         omega = x[X_OMEGA + i]
         current = motor_current(p, throttle[i] * vbus, omega)
