@@ -37,7 +37,6 @@ from sitl.physics.layout import (
     G_EFF,
     G_SPIN,
     G_X,
-    MAX_ROTORS,
     NX,
     P_CONTACT_H,
     P_COULOMB,
@@ -66,51 +65,10 @@ from sitl.physics.layout import (
     X_Q,
     X_RATE,
     X_VEL,
-    W_CLIMB,
-    W_COS,
-    W_EFF,
-    W_FLUCT,
-    W_GE,
-    W_HUB,
-    W_NX,
-    W_NY,
-    W_OMEGA,
-    W_Q,
-    W_T,
-    W_TILT,
-    W_UX,
-    W_UY,
-    W_XD,
 )
 from sitl.physics.motor import bus_voltage, motor_current, rotor_accel
 from sitl.physics.quaternion import normalise, rotate, rotate_inverse
-from sitl.physics.rotor import covered_ground_effect, rotor_aero, rotor_params
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
-def hub_flow(x, g, a, i, bvx, bvy, bvz):
-    """Rotor i's speed (rad/s), axial climb through the air and in-plane hub velocity through the
-    air (m/s, body) at state x, (bvx, bvy, bvz) the body velocity in body axes, with the air
-    velocity held in aux (hold_inputs)."""
-    rx, ry, rz = g[i, G_X], g[i, G_X + 1], g[i, G_X + 2]
-    px, py, pz = x[X_RATE], x[X_RATE + 1], x[X_RATE + 2]
-    vx = bvx + py * rz - pz * ry  # hub velocity, body: v + Omega x r
-    vy = bvy + pz * rx - px * rz
-    vz = bvz + px * ry - py * rx
-    wx, wy, wz = a[i, A_AIRB], a[i, A_AIRB + 1], a[i, A_AIRB + 2]
-    return x[X_OMEGA + i], wz - vz, vx - wx, vy - wy  # (climb: along the rotor axis, up)
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
-def hub_wrench(g, i, t, tilt, cos, nx, ny, hub):
-    """Force (N) and moment (N m, about the body origin) in body FRD of rotor i's thrust t, tilted by
-    `tilt` (cosine `cos`) away from the relative wind (nx, ny), with its hub moment `hub`."""
-    rx, ry, rz = g[i, G_X], g[i, G_X + 1], g[i, G_X + 2]
-    fx, fy, fz = -t * tilt * nx, -t * tilt * ny, -t * cos  # thrust tilted away from the relative wind: H-force
-    mx = ry * fz - rz * fy - hub * ny  # the hub moment about (u x up) = (-uy, ux, 0): nose-up into a headwind
-    my = rz * fx - rx * fz + hub * nx
-    mz = rx * fy - ry * fx
-    return fx, fy, fz, mx, my, mz
+from sitl.physics.rotor import aero_torque, covered_ground_effect, descent_ratio, flapping_angle, hub_moment, thrust, translational_inflow_drop
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
@@ -122,44 +80,40 @@ def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
     body origin, without the motor reaction) in body FRD, the hub's axial climb speed through the
     air (m/s), the descent ratio x = V_d / v_h (rotor.descent_ratio) and the aerodynamic drag
     torque about the rotor axis (N m, rotor.aero_torque; a chipped propeller's, G_EFF, kept the
-    intact one's). One rotor alone; the tick takes all of them at once (rotor_lanes).
+    intact one's).
     """
-    omega, climb, ux, uy = hub_flow(x, g, a, i, bvx, bvy, bvz)
-    t, tilt, cos, nx, ny, hub, q, xd = rotor_aero(rotor_params(p), omega, climb, ux, uy, a[i, A_FLUCT], a[i, A_GE], g[i, G_EFF])
-    fx, fy, fz, mx, my, mz = hub_wrench(g, i, t, tilt, cos, nx, ny, hub)
+    omega = x[X_OMEGA + i]
+    rx, ry, rz = g[i, G_X], g[i, G_X + 1], g[i, G_X + 2]
+    px, py, pz = x[X_RATE], x[X_RATE + 1], x[X_RATE + 2]
+    vx = bvx + py * rz - pz * ry  # hub velocity, body: v + Omega x r
+    vy = bvy + pz * rx - px * rz
+    vz = bvz + px * ry - py * rx
+    wx, wy, wz = a[i, A_AIRB], a[i, A_AIRB + 1], a[i, A_AIRB + 2]
+    climb = wz - vz  # hub climb speed relative to the air along the rotor axis
+    ux, uy = vx - wx, vy - wy  # in-plane hub velocity through the air
+    speed = math.sqrt(ux * ux + uy * uy)
+    xd = descent_ratio(p, omega, climb)
+    drop = translational_inflow_drop(p, omega, speed)
+    t = thrust(p, omega, climb, xd, drop, a[i, A_FLUCT], a[i, A_GE])
+    q = aero_torque(p, omega, t, climb, drop, a[i, A_GE])
+    t *= g[i, G_EFF]
+    if speed > 1e-9:
+        ux /= speed
+        uy /= speed
+    tilt = flapping_angle(p, omega, speed)
+    s, c = tilt, 1.0 - 0.5 * tilt * tilt  # small-angle tilt (tilt <= P_FLAP_MAX)
+    fx, fy, fz = -t * s * ux, -t * s * uy, -t * c  # thrust tilted away from the relative wind: H-force
+    hub = hub_moment(p, t, omega, speed)  # about (u x up) = (-uy, ux, 0): nose-up into a headwind
+    mx = ry * fz - rz * fy - hub * uy
+    my = rz * fx - rx * fz + hub * ux
+    mz = rx * fy - ry * fx
     return t, fx, fy, fz, mx, my, mz, climb, xd, q
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
-def rotor_lanes(x, p, g, a, bvx, bvy, bvz, w):
-    """Every rotor's `rotor_aero` at state x into the lanes w (float64[NW]: quantity W_* of rotor i
-    at W_* + i, the rotors side by side), gathering their flows first: the second loop reads and
-    writes only consecutive doubles of w (and parameters), which LLVM runs as one 4-wide AVX2
-    iteration for a quad (vsqrtpd/vdivpd; docs/architecture.md "Keeping the compiled path cheap")."""
-    n = g.shape[0]
-    pt = rotor_params(p)
-    for i in range(MAX_ROTORS):  # (fixed trip counts: see derivative)
-        if i < n:
-            omega, climb, ux, uy = hub_flow(x, g, a, i, bvx, bvy, bvz)
-            w[W_OMEGA + i], w[W_CLIMB + i], w[W_UX + i], w[W_UY + i] = omega, climb, ux, uy
-            w[W_FLUCT + i], w[W_GE + i], w[W_EFF + i] = a[i, A_FLUCT], a[i, A_GE], g[i, G_EFF]
-        else:  # an absent rotor: a stopped one in still air (computed, never read)
-            w[W_OMEGA + i] = w[W_CLIMB + i] = w[W_UX + i] = w[W_UY + i] = w[W_FLUCT + i] = 0.0
-            w[W_GE + i] = w[W_EFF + i] = 1.0
-    for i in range(MAX_ROTORS):  # one vector iteration, no scalar remainder loop
-        t, tilt, cos, nx, ny, hub, q, xd = rotor_aero(
-            pt, w[W_OMEGA + i], w[W_CLIMB + i], w[W_UX + i], w[W_UY + i], w[W_FLUCT + i], w[W_GE + i], w[W_EFF + i]
-        )
-        w[W_T + i], w[W_TILT + i], w[W_COS + i], w[W_NX + i] = t, tilt, cos, nx
-        w[W_NY + i], w[W_HUB + i], w[W_Q + i], w[W_XD + i] = ny, hub, q, xd
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def hold_inputs(x, p, g, a):
     """Per-rotor inputs held over a tick, from state x: disc air velocity in body axes, ground effect."""
-    for i in range(MAX_ROTORS):  # (fixed trip counts: see derivative)
-        if i >= g.shape[0]:
-            break
+    for i in range(g.shape[0]):
         a[i, A_AIRB], a[i, A_AIRB + 1], a[i, A_AIRB + 2] = rotate_inverse(
             x, X_Q, a[i, A_AIR], a[i, A_AIR + 1], a[i, A_AIR + 2]
         )
@@ -188,27 +142,15 @@ def beam_torque(p, theta, rate):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
-def derivative(x, throttle, p, g, a, dx, w):
-    """dx/dt of the plant at state x (in place into dx) for ESC throttles throttle[:n]; w is the
-    rotors' lanes (float64[NW] scratch, rotor_lanes).
-
-    The per-rotor loops run MAX_ROTORS times with a check against n: LLVM unrolls a fixed trip count
-    fully, where it unrolled a loop to n 8-fold with a remainder loop, and the tick's code, which
-    did not fit the instruction cache, stays small (docs/architecture.md)."""
+def derivative(x, throttle, p, g, a, dx):
+    """dx/dt of the plant at state x (in place into dx) for ESC throttles throttle[:n]."""
     n = g.shape[0]
     vbus = bus_voltage(p, throttle, x, n)
     fx = fy = fz = mx = my = mz = 0.0
     hz = 0.0  # rotors' angular momentum along body z
     bvx, bvy, bvz = rotate_inverse(x, X_Q, x[X_VEL], x[X_VEL + 1], x[X_VEL + 2])
-    rotor_lanes(x, p, g, a, bvx, bvy, bvz, w)
-    for i in range(MAX_ROTORS):
-        if i >= n:
-            dx[X_OMEGA + i] = 0.0
-            continue
-        rfx, rfy, rfz, rmx, rmy, rmz = hub_wrench(
-            g, i, w[W_T + i], w[W_TILT + i], w[W_COS + i], w[W_NX + i], w[W_NY + i], w[W_HUB + i]
-        )
-        drag = w[W_Q + i]
+    for i in range(n):
+        _, rfx, rfy, rfz, rmx, rmy, rmz, _, _, drag = rotor_wrench(x, p, g, a, i, bvx, bvy, bvz)
         fx += rfx
         fy += rfy
         fz += rfz
@@ -220,6 +162,8 @@ def derivative(x, throttle, p, g, a, dx, w):
         mz += rmz + spin * p[P_LAMBDA] * motor_current(p, volts, omega)
         hz -= spin * p[P_IR] * omega  # counter-clockwise from above spins about -z (FRD)
         dx[X_OMEGA + i] = rotor_accel(p, volts, omega, drag)
+    for i in range(n, dx.shape[0] - X_OMEGA):
+        dx[X_OMEGA + i] = 0.0
     for k in range(6):
         dx[X_POS + k] = 0.0
     wp, wq, wr = x[X_RATE], x[X_RATE + 1], x[X_RATE + 2]
@@ -235,9 +179,7 @@ def derivative(x, throttle, p, g, a, dx, w):
         m = p[P_MASS]
         ax, ay, az = rotate(x, X_Q, fx, fy, fz)
         air_x = air_y = air_z = 0.0
-        for i in range(MAX_ROTORS):
-            if i >= n:
-                break
+        for i in range(n):
             air_x += a[i, A_AIR] / n
             air_y += a[i, A_AIR + 1] / n
             air_z += a[i, A_AIR + 2] / n
@@ -261,8 +203,7 @@ def derivative(x, throttle, p, g, a, dx, w):
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def midpoint_step(x, throttle, p, g, a, work):
     """Advance x (in place) by one tick P_DT with the explicit midpoint rule (second-order
-    Runge-Kutta, two derivative evaluations); work is float64[3, NW] scratch (the derivative, the
-    midpoint state, the rotors' lanes).
+    Runge-Kutta, two derivative evaluations); work is float64[2, NX] scratch.
 
     Why second order: the environment and fluctuation inputs are held over the tick (a first-order
     sample-and-hold), so a fourth-order step bought no accuracy the inputs carry: with them held, the
@@ -270,17 +211,16 @@ def midpoint_step(x, throttle, p, g, a, work):
     state (tests/sitl/test_integrator.py, docs/architecture.md "Numerics").
     """
     h = p[P_DT]
-    dx, xm, w = work[0], work[1], work[2]
-    derivative(x, throttle, p, g, a, dx, w)
+    dx, xm = work[0], work[1]
+    derivative(x, throttle, p, g, a, dx)
     for j in range(NX):
         xm[j] = x[j] + 0.5 * h * dx[j]
-    derivative(xm, throttle, p, g, a, dx, w)
+    derivative(xm, throttle, p, g, a, dx)
     for j in range(NX):
         x[j] += h * dx[j]
     normalise(x, X_Q)
-    for i in range(MAX_ROTORS):
-        if i < g.shape[0]:
-            x[X_OMEGA + i] = max(x[X_OMEGA + i], 0.0)
+    for i in range(g.shape[0]):
+        x[X_OMEGA + i] = max(x[X_OMEGA + i], 0.0)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)

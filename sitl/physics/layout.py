@@ -8,7 +8,6 @@ rotors g[n, NG]     per-rotor geometry: hub position in body FRD from the CoG (q
 aux    a[n, NA]     per-rotor inputs from the environment (local air velocity, surface below) and
                     outputs of the last tick (thrust, current, hub position, ...).
 bus    b[NB]        battery bus and vehicle-level outputs of the last tick.
-lanes  w[NW]        scratch of the rotors' aerodynamics, struct of arrays (dynamics.rotor_lanes).
 """
 
 MAX_ROTORS = 4
@@ -118,9 +117,3 @@ B_ACC = 2  # CoG/pivot specific force in body FRD (3), m/s^2 (for the IMU)
 B_VPREV = 5  # velocity NED at the start of the tick (3)
 B_CONTACT = 8  # 1 while resting on the ground
 NB = 9
-
-# lanes: quantity W_* of rotor i at W_* + i (MAX_ROTORS side by side); the plant's work array is
-# float64[3, NW] (derivative, midpoint state, lanes), so NW >= NX
-W_OMEGA, W_CLIMB, W_UX, W_UY, W_FLUCT, W_GE, W_EFF = (MAX_ROTORS * k for k in range(7))  # inputs
-W_T, W_TILT, W_COS, W_NX, W_NY, W_HUB, W_Q, W_XD = (MAX_ROTORS * k for k in range(7, 15))  # rotor_aero's outputs
-NW = max(15 * MAX_ROTORS, NX)

@@ -13,7 +13,7 @@ from __future__ import annotations
 from numba import njit
 
 from sitl.fastmath import FASTMATH
-from sitl.physics.layout import MAX_ROTORS, P_EMF, P_IR, P_LAMBDA, P_RES, P_RINT, X_OMEGA
+from sitl.physics.layout import P_EMF, P_IR, P_LAMBDA, P_RES, P_RINT, X_OMEGA
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
@@ -23,10 +23,9 @@ def bus_voltage(p, throttle, x, n):
     r = p[P_RINT] / p[P_RES]
     num = p[P_EMF]
     den = 1.0
-    for i in range(MAX_ROTORS):  # (a fixed trip count: unrolled fully, sitl.physics.dynamics.derivative)
-        if i < n:
-            num += r * p[P_LAMBDA] * throttle[i] * x[X_OMEGA + i]
-            den += r * throttle[i] * throttle[i]
+    for i in range(n):
+        num += r * p[P_LAMBDA] * throttle[i] * x[X_OMEGA + i]
+        den += r * throttle[i] * throttle[i]
     return num / den
 
 

@@ -21,7 +21,7 @@ from numba import njit
 from sitl.environment.noise import NoiseBlock, take_row
 
 from sitl.fastmath import FASTMATH
-from sitl.physics.dynamics import at_the_ground, ground_contact, hold_inputs, midpoint_step, rotor_lanes
+from sitl.physics.dynamics import at_the_ground, ground_contact, hold_inputs, midpoint_step, rotor_wrench
 from sitl.physics.layout import (
     A_CLIMB,
     A_CURRENT,
@@ -39,10 +39,9 @@ from sitl.physics.layout import (
     B_VOLT,
     B_VPREV,
     G_X,
-    MAX_ROTORS,
     NA,
     NB,
-    NW,
+    NX,
     P_DT,
     P_GRAV,
     X_OMEGA,
@@ -50,10 +49,6 @@ from sitl.physics.layout import (
     X_Q,
     X_RATE,
     X_VEL,
-    W_CLIMB,
-    W_Q,
-    W_T,
-    W_XD,
 )
 from sitl.physics.motor import bus_voltage, motor_current
 from sitl.physics.quaternion import rotate, rotate_inverse
@@ -65,24 +60,22 @@ from sitl.physics.vehicle import Vehicle
 def plant_tick(x, throttle, p, g, a, b, work, vrs_noise, row):
     """Advance the plant by P_DT in place; vrs_noise[row, i] is rotor i's fresh standard normal."""
     n = g.shape[0]
-    for i in range(MAX_ROTORS):  # (fixed trip counts: sitl.physics.dynamics.derivative)
-        if i < n:
-            fluctuation_step(p, x[X_OMEGA + i], a, i, vrs_noise[row, i], p[P_DT])
+    for i in range(n):
+        fluctuation_step(p, x[X_OMEGA + i], a, i, vrs_noise[row, i], p[P_DT])
     for k in range(3):
         b[B_VPREV + k] = x[X_VEL + k]
     hold_inputs(x, p, g, a)
     midpoint_step(x, throttle, p, g, a, work)
     # (the call only when it has work: each call costs its array arguments' reference counts)
     b[B_CONTACT] = 1.0 if at_the_ground(x, p) and ground_contact(x, p, a, n) else 0.0
-    plant_outputs(x, throttle, p, g, a, b, p[P_DT], work)
+    plant_outputs(x, throttle, p, g, a, b, p[P_DT])
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def plant_outputs(x, throttle, p, g, a, b, dt, work):
+def plant_outputs(x, throttle, p, g, a, b, dt):
     """Write the tick outputs of state x into aux and bus: the accelerations as finite differences
     over the tick `dt` (s), or none if dt is 0 (a float, not a bool flag: a literal True from
-    compiled code and a bool from Python would compile it twice); work as midpoint_step's (its
-    lanes row is used)."""
+    compiled code and a bool from Python would compile it twice)."""
     n = g.shape[0]
     differentiate = dt > 0.0
     hold_inputs(x, p, g, a)
@@ -90,12 +83,8 @@ def plant_outputs(x, throttle, p, g, a, b, dt, work):
     ibat = 0.0
     ux, uy, uz = rotate(x, X_Q, 0.0, 0.0, -1.0)  # rotor axis (up) in NED
     bvx, bvy, bvz = rotate_inverse(x, X_Q, x[X_VEL], x[X_VEL + 1], x[X_VEL + 2])
-    w = work[2]
-    rotor_lanes(x, p, g, a, bvx, bvy, bvz, w)
-    for i in range(MAX_ROTORS):
-        if i >= n:
-            break
-        t, climb, xd, q = w[W_T + i], w[W_CLIMB + i], w[W_XD + i], w[W_Q + i]
+    for i in range(n):
+        t, _, _, _, _, _, _, climb, xd, q = rotor_wrench(x, p, g, a, i, bvx, bvy, bvz)
         omega = x[X_OMEGA + i]
         current = motor_current(p, throttle[i] * vbus, omega)
         ibat += throttle[i] * current
@@ -157,11 +146,11 @@ class Plant:
         self.a[:, A_SURF] = 0.0  # the ground, until the environment says otherwise
         self.a[:, A_PLATE] = math.inf  # no plate
         self.b = np.zeros(NB)
-        self.work = np.zeros((3, NW))
+        self.work = np.zeros((2, NX))
         self.vrs_state = np.zeros(1)
         self.vrs = NoiseBlock(rng, block_ticks, n)
         self.throttle = np.zeros(n)
-        plant_outputs(self.x, self.throttle, self.p, self.g, self.a, self.b, 0.0, self.work)
+        plant_outputs(self.x, self.throttle, self.p, self.g, self.a, self.b, 0.0)
 
     def run(self, n_ticks: int, throttle) -> None:
         """n_ticks at constant throttle (clipped to 0..1), refilling the noise block as needed."""

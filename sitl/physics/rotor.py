@@ -52,9 +52,7 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic, overload
+from numba import njit
 from scipy.interpolate import PchipInterpolator
 
 from sitl.fastmath import FASTMATH
@@ -71,7 +69,6 @@ from sitl.physics.layout import (
     P_INV_2RHOA,
     N_DESC,
     N_RMS,
-    NP,
     P_DESC,
     P_KC,
     P_KQ,
@@ -87,50 +84,8 @@ from sitl.physics.layout import (
 
 MIN_VH = 0.5  # m/s: floor of v_h in the fluctuation's time scale (a stopped rotor has v_h = 0)
 
-# The per-rotor functions the tick evaluates (`rotor_aero` and its callees) are branch-free: every
-# candidate value is computed and the right one selected, each denominator and square-root argument
-# guarded so the unselected candidates stay finite (no NaN, no warning on the readable path), and
-# parameters read before any selection. The results are the branches' own, bit for bit; the point is
-# that LLVM can then run the four rotors' square roots and divisions as one AVX2 vector each
-# (sitl.physics.dynamics.rotor_lanes; docs/architecture.md "Keeping the compiled path cheap").
 
-
-def rotor_params(p):
-    """The vehicle's parameters p as the functions below take them in a loop over rotors: compiled,
-    a tuple of its NP floats (a value: an array argument of an inlined function costs NRT reference
-    counts inside the loop, and those calls keep it from vectorising); on the readable path p."""
-    return p
-
-
-@intrinsic
-def _params_tuple(typingctx, array):
-    """array[:NP] as a UniTuple, as straight loads (numba's to_fixed_tuple fills it with a setitem
-    per element at a runtime index, each a copy of the whole tuple)."""
-    tup = types.UniTuple(array.dtype, NP)
-
-    def codegen(context, builder, sig, args):
-        data = context.make_array(sig.args[0])(context, builder, args[0]).data
-        out = context.get_constant_undef(tup)
-        for j in range(NP):
-            out = builder.insert_value(out, builder.load(cgutils.gep_inbounds(builder, data, j)), j)
-        return out
-
-    return tup(array), codegen
-
-
-@overload(rotor_params, inline="always")
-def _rotor_params_compiled(p):
-    return lambda p: _params_tuple(p)
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
-def root(v):
-    """sqrt(v) for v >= 0 (0 for v < 0): the clamp lets LLVM drop libm's errno path for negative v,
-    the call that would otherwise keep a loop of square roots from vectorising."""
-    return math.sqrt(max(v, 0.0))
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def hover_induced(p, omega):
     """Momentum-theory hover induced velocity v_h = w sqrt(kT / (2 rho A)) (m/s) at speed omega."""
     return omega * p[P_VH_GAIN]
@@ -141,36 +96,35 @@ def descent_curve(p, k, n, x):
     """The monotone cubic (PCHIP) through the n knots at p[k:] (layout.curve_size): abscissae
     p[k:k+n], values p[k+n:k+2n], then per segment j its coefficients c0..c3 in u = x - x_j;
     held at the end values outside the knots. (Inlined: its callers pass the knots' offsets as
-    literal constants, and each pair of literals would compile it once more.) Branch-free: the
-    knots increase, so the segment is the last one whose first knot lies below x, found by
-    selecting over all of them (a search loop's branches would not vectorise)."""
-    c = k + 2 * n
-    u, c0, c1, c2, c3 = x - p[k], p[c], p[c + 1], p[c + 2], p[c + 3]
-    for j in range(1, n - 1):
-        above = x > p[k + j]
-        uj, a0, a1, a2, a3 = x - p[k + j], p[c + 4 * j], p[c + 4 * j + 1], p[c + 4 * j + 2], p[c + 4 * j + 3]
-        u, c0, c1, c2, c3 = (uj, a0, a1, a2, a3) if above else (u, c0, c1, c2, c3)
-    inner = c0 + u * (c1 + u * (c2 + u * c3))
-    first, last = p[k + n], p[k + 2 * n - 1]
-    return first if x <= p[k] else (last if x >= p[k + n - 1] else inner)
+    literal constants, and each pair of literals would compile it once more.)"""
+    if x <= p[k]:
+        return p[k + n]
+    if x >= p[k + n - 1]:
+        return p[k + 2 * n - 1]
+    j = 0
+    while x > p[k + j + 1]:
+        j += 1
+    u = x - p[k + j]
+    c = k + 2 * n + 4 * j
+    return p[c] + u * (p[c + 1] + u * (p[c + 2] + u * p[c + 3]))
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def descent_ratio(p, omega, climb):
     """x = V_d / v_h (0 in climb) for axial climb speed `climb` (m/s) through the air."""
     vh = hover_induced(p, omega)
-    climbing = climb >= 0.0 or vh <= 1e-6
-    x = -climb / (1.0 if climbing else vh)
-    return 0.0 if climbing else x
+    if climb >= 0.0 or vh <= 1e-6:
+        return 0.0
+    return -climb / vh
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def mean_ratio(p, x):
     """Measured mean T/T_h at descent ratio x >= 0 (1 at hover; in climb the kc term acts instead)."""
     return descent_curve(p, P_DESC, N_DESC, x)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def rms_ratio(p, x):
     """Measured sigma(T) / mean T at descent ratio x >= 0 (its hover value in climb)."""
     return descent_curve(p, P_RMS, N_RMS, x)
@@ -216,16 +170,14 @@ def segment_coefficients(x, y):
     return PchipInterpolator(x, y).c[::-1].T.ravel()
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def translational_inflow_drop(p, omega, v_inplane):
     """v_h - v_i (m/s): how far edgewise airspeed `v_inplane` lowers the induced velocity (Glauert)."""
     vh = hover_induced(p, omega)
     v2 = v_inplane * v_inplane
     vh4 = vh * vh * vh * vh
-    spinning = vh4 > 0.0
-    den = v2 + root(v2 * v2 + 4.0 * vh4)
-    vi2 = 2.0 * vh4 / (den if spinning else 1.0)  # stable root of v_i^4 + V^2 v_i^2 = v_h^4
-    return vh - root(vi2 if spinning else 0.0)
+    vi2 = 2.0 * vh4 / (v2 + math.sqrt(v2 * v2 + 4.0 * vh4)) if vh4 > 0.0 else 0.0  # stable root of v_i^4 + V^2 v_i^2 = v_h^4
+    return vh - math.sqrt(vi2)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -245,7 +197,7 @@ def covered_ground_effect(p, cover, plate_height, floor_height):
     return cover * ground_effect(p, plate_height) + (1.0 - cover) * ground_effect(p, floor_height)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def thrust(p, omega, climb, x, drop, fluct, ge):
     """Rotor thrust (N, positive up along the rotor axis).
 
@@ -265,75 +217,53 @@ def induced_velocity(p, t, climb):
     axial climb speed `climb` (m/s, negative in descent): momentum theory in climb and in the
     windmill brake, the measured curve between (module docstring)."""
     vh2 = t * p[P_INV_2RHOA]
-    k1, k2, k3, k4 = p[P_VRS], p[P_VRS + 1], p[P_VRS + 2], p[P_VRS + 3]
-    idle = vh2 <= 0.0
-    c2 = 0.25 * climb * climb
-    s = root(c2 + vh2 if climb >= 0.0 else c2 - vh2)  # the momentum root of climb or of the windmill brake
-    climbing, brake = -0.5 * climb + s, -0.5 * climb - s
-    vh = root(vh2)
-    x = -climb / (1.0 if idle else vh)
-    ring = vh * (1.0 + x * (k1 + x * (k2 + x * (k3 + x * k4))))
-    v = climbing if climb >= 0.0 else (brake if x >= 2.0 else ring)
-    return 0.0 if idle else v
+    if vh2 <= 0.0:
+        return 0.0
+    if climb >= 0.0:
+        return -0.5 * climb + math.sqrt(0.25 * climb * climb + vh2)
+    vh = math.sqrt(vh2)
+    x = -climb / vh
+    if x >= 2.0:
+        return -0.5 * climb - math.sqrt(0.25 * climb * climb - vh2)
+    return vh * (1.0 + x * (p[P_VRS] + x * (p[P_VRS + 1] + x * (p[P_VRS + 2] + x * p[P_VRS + 3]))))
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def aero_torque(p, omega, t, climb, drop, ge):
     """Aerodynamic drag torque (N m) at speed omega with thrust t (N), axial climb `climb` (m/s),
-    edgewise inflow drop (m/s, translational_inflow_drop) and ground-effect ratio ge > 0: the power
+    edgewise inflow drop (m/s, translational_inflow_drop) and ground-effect ratio ge: the power
     T (V_c + v_i) + P_0 over the speed (module docstring)."""
-    profile = p[P_KQ] - p[P_KT] * p[P_VH_GAIN]
-    stopped = omega <= 1e-6
-    t_oge = t / ge  # (t / 1.0 is t exactly: out of ground effect it is the thrust itself)
+    if omega <= 1e-6:
+        return 0.0
+    t_oge = t if ge == 1.0 else t / ge  # (no division in the common case: the compiled tick is hot)
     u = climb + induced_velocity(p, t_oge, climb) - drop
-    q = t_oge * u / (1.0 if stopped else omega) + profile * omega * omega
-    return 0.0 if stopped else q
+    return t_oge * u / omega + (p[P_KQ] - p[P_KT] * p[P_VH_GAIN]) * omega * omega
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def flapping_angle(p, omega, v_inplane):
     """Thrust-vector tilt a1s (rad) away from the relative wind for in-plane airspeed `v_inplane` (m/s)."""
     tip = max(omega * p[P_RADIUS], 1.0)
     return min(p[P_FLAP_A] * v_inplane / tip, p[P_FLAP_MAX])
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def hub_moment_ratio(p, mu):
     """Measured nose-up hub moment / (T R) at advance ratio mu: through the two reported points of
     the measured range, proportional to mu below it (0 at mu = 0), held above it."""
-    lo, hi, c_lo, c_hi = p[P_HUB_MU_LO], p[P_HUB_MU_HI], p[P_HUB_CM_LO], p[P_HUB_CM_HI]
-    below = c_lo * mu / lo
-    inside = c_lo + (c_hi - c_lo) * (mu - lo) / (hi - lo)
-    return below if mu <= lo else (c_hi if mu >= hi else inside)
+    lo, hi = p[P_HUB_MU_LO], p[P_HUB_MU_HI]
+    if mu <= lo:
+        return p[P_HUB_CM_LO] * mu / lo
+    if mu >= hi:
+        return p[P_HUB_CM_HI]
+    return p[P_HUB_CM_LO] + (p[P_HUB_CM_HI] - p[P_HUB_CM_LO]) * (mu - lo) / (hi - lo)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def hub_moment(p, t, omega, v_inplane):
     """Nose-up hub moment (N m) into in-plane airspeed `v_inplane` (m/s) at thrust t."""
     mu = v_inplane / max(omega * p[P_RADIUS], 1.0)
     return hub_moment_ratio(p, mu) * t * p[P_RADIUS]
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
-def rotor_aero(p, omega, climb, ux, uy, fluct, ge, eff):
-    """One rotor's aerodynamics from its flow: speed omega (rad/s), axial climb through the air
-    `climb` (m/s), in-plane hub velocity through the air (ux, uy) (m/s, body), fluctuation sample,
-    ground-effect ratio and thrust share eff (G_EFF). Returns (t, tilt, cos, nx, ny, hub, q, x):
-    thrust (N, eff applied), the thrust vector's small-angle tilt away from the relative wind and
-    its cosine, the in-plane wind direction (ux, uy normalised; as given below 1e-9 m/s), the hub
-    moment (N m, hub_moment), the drag torque (N m, aero_torque, the intact propeller's) and the
-    descent ratio. Branch-free (see `root`)."""
-    speed = root(ux * ux + uy * uy)
-    xd = descent_ratio(p, omega, climb)
-    drop = translational_inflow_drop(p, omega, speed)
-    t = thrust(p, omega, climb, xd, drop, fluct, ge)
-    q = aero_torque(p, omega, t, climb, drop, ge)
-    t *= eff
-    d = speed if speed > 1e-9 else 1.0
-    nx, ny = ux / d, uy / d
-    tilt = flapping_angle(p, omega, speed)
-    hub = hub_moment(p, t, omega, speed)
-    return t, tilt, 1.0 - 0.5 * tilt * tilt, nx, ny, hub, q, xd
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
