@@ -77,7 +77,7 @@ def encoded_speed(params, omega):
     pairs = params[P_PAIRS]
     period = math.floor(2.0 * math.pi * 1e6 / (omega * pairs) + 0.5)  # us per electrical revolution
     shift = 0
-    scale = 1.0  # 2 ** shift, doubled with it (exact; a power per comparison cost ~a third of a reply)
+    scale = 1.0  # 2 ** shift, doubled with it (exact: two float powers per comparison were ~half a reply)
     while period > params[P_BASE_MAX] * scale + (scale - 1.0) and shift < params[P_SHIFT_MAX]:
         shift += 1
         scale *= 2.0
