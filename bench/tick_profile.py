@@ -31,6 +31,7 @@ from sitl.environment.fan import S_LEVEL, fan_compose, fan_disc_shape, fan_step
 from sitl.environment.plate import plate_cover, plate_step
 from sitl.environment.wind import wind_gusty, wind_step, wind_velocity
 from sitl.lockstep import Lockstep
+from sitl.fastmath import FASTMATH
 from sitl.physics import layout as L
 from sitl.physics.dynamics import derivative, ground_contact, hold_inputs, midpoint_step, rotor_wrench
 from sitl.physics.motor import bus_voltage, motor_current, rotor_accel
@@ -101,7 +102,7 @@ def p_midpoint(k, thr, t0, n, out):
         midpoint_step(k.x, thr, k.p, k.g, k.a, k.work)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)  # (the world's flags: derivative is inlined here)
 def p_derivative(k, thr, t0, n, out):
     x, dx = k.x, k.work[1]
     for j in range(n):
@@ -109,7 +110,7 @@ def p_derivative(k, thr, t0, n, out):
         derivative(x, thr, k.p, k.g, k.a, dx)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def p_aero(k, thr, t0, n, out):
     """rotor_wrench (thrust with descent/VRS shape, translational lift, H-force, hub moment, torque) x n_rotors."""
     x, p, g, a = k.x, k.p, k.g, k.a
@@ -123,14 +124,14 @@ def p_aero(k, thr, t0, n, out):
     out[0] = s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def p_motor(k, thr, t0, n, out):
     """Motor electrics: bus voltage, current, rotor acceleration x n_rotors."""
     x, p, g, a = k.x, k.p, k.g, k.a
     s = 0.0
     for j in range(n):
         x[L.X_OMEGA] += 1e-9
-        vbus = bus_voltage(p, thr, x[L.X_OMEGA :], g.shape[0])
+        vbus = bus_voltage(p, thr, x, g.shape[0])
         for i in range(g.shape[0]):
             s += motor_current(p, thr[i] * vbus, x[L.X_OMEGA + i]) + rotor_accel(p, thr[i] * vbus, x[L.X_OMEGA + i], a[i, L.A_TORQUE])
     out[0] = s
