@@ -15,10 +15,17 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy import stats
 
 LEVEL = 0.95
 N_RESAMPLES = 10_000  # bootstrap resamples: the percentiles' Monte Carlo error is well under the interval's width
+
+
+def _scipy_stats():
+    """scipy.stats, imported at the first statistic: ~1 s of imports that a sweep's workers, which
+    fly runs and never compute one, and its parent until the report, would otherwise pay first."""
+    from scipy import stats
+
+    return stats
 
 
 def _sample(x) -> np.ndarray:
@@ -34,7 +41,7 @@ def t_interval(x, level: float = LEVEL) -> tuple[float, float] | None:
     if a.size < 2:
         return None
     m = float(np.mean(a))
-    half = float(stats.t.ppf(0.5 + level / 2, a.size - 1)) * float(np.std(a, ddof=1)) / math.sqrt(a.size)
+    half = float(_scipy_stats().t.ppf(0.5 + level / 2, a.size - 1)) * float(np.std(a, ddof=1)) / math.sqrt(a.size)
     return (m - half, m + half)
 
 
@@ -46,7 +53,7 @@ def bootstrap_ci(x, seed: int, level: float = LEVEL, n_resamples: int = N_RESAMP
         return None
     if np.all(a == a[0]):
         return (float(a[0]), float(a[0]))
-    r = stats.bootstrap((a,), np.mean, confidence_level=level, n_resamples=n_resamples, method="percentile",
+    r = _scipy_stats().bootstrap((a,), np.mean, confidence_level=level, n_resamples=n_resamples, method="percentile",
                         vectorized=True, random_state=np.random.default_rng(seed))
     return (float(r.confidence_interval.low), float(r.confidence_interval.high))
 
@@ -87,9 +94,9 @@ def paired(a, b, seed: int, level: float = LEVEL) -> Paired:
     d = x - y
     t_p = w_p = None
     if d.size >= 2 and _spread(d, x, y):
-        t_p = _p(stats.ttest_rel(x, y).pvalue)
+        t_p = _p(_scipy_stats().ttest_rel(x, y).pvalue)
     if d.size >= 2 and np.any(d != 0):
-        w_p = _p(stats.wilcoxon(x, y).pvalue)
+        w_p = _p(_scipy_stats().wilcoxon(x, y).pvalue)
     ci = t_interval(d, level)
     bs = bootstrap_ci(d, seed, level)
     return Paired(

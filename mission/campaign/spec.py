@@ -33,7 +33,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import qmc
 
 from mission import modes, protocols
 from mission.campaign import point
@@ -182,6 +181,8 @@ def _lhs(r: _Reader, v) -> tuple[list[str], list[list[float]]]:
         keys.append(key)
         lows.append(lo)
         highs.append(hi)
+    from scipy.stats import qmc  # here: scipy.stats is ~1 s of imports a grid's sweep (and every worker) never needs
+
     sample = qmc.scale(qmc.LatinHypercube(d=len(keys), seed=seed).random(n), lows, highs)
     return keys, [[float(x) for x in row] for row in sample]
 
