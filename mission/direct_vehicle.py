@@ -37,6 +37,19 @@ WAIT_LIMIT_US = 600_000_000  # guard for any one wait: simulated time, no wall c
 QUIET_RETRY_FRAMES = 4
 
 
+WARM_US = 200_000  # a warm-up flight: simulated time enough for the frames one by one and a quiet run
+
+
+def warm_up() -> None:
+    """A disarmed moment of the main job's vehicle, flown in-process: every compiled function a run
+    flown so calls (quiet frames included) is loaded from numba's cache, or compiled into it, and a
+    vehicle's set-up paid, before the first real run."""
+    from mission.protocols import PROTOCOLS
+
+    with DirectVehicle(PROTOCOLS["hover-over-fan"], seed=1) as vehicle:
+        vehicle.run_until(WARM_US)
+
+
 def f32(value: float) -> float:
     """A number as a MAVLink REAL32 field carries it."""
     return float(np.float32(value))

@@ -102,13 +102,11 @@ def _frame() -> None:
 
 def _quiet() -> None:
     """The quiet frames of a run flown in-process (sitl/quiet.py run_quiet and its callees: the
-    commander's hold and carrot, the battery count, the recorder), as mission.direct_vehicle flies
-    them from the first frame: a disarmed moment of the main job's vehicle."""
-    from mission.direct_vehicle import DirectVehicle
-    from mission.protocols import PROTOCOLS
+    commander's hold and carrot, the battery count, the recorder), as a sweep worker's warm-up
+    flies them (mission.direct_vehicle.warm_up)."""
+    from mission.direct_vehicle import warm_up
 
-    with DirectVehicle(PROTOCOLS["hover-over-fan"], seed=1) as vehicle:
-        vehicle.run_until(200_000)
+    warm_up()
 
 
 # on two processes: the halves side by side, then what joins them, from their cache (all of it needs

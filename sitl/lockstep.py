@@ -49,7 +49,7 @@ from flightstack.control.outer import imu_in, mocap_in, power_in
 from flightstack.controller import FlightController
 from flightstack.frame import loadcell_round, outer_stage, thrust_tick
 from flightstack.types import ImuSample
-from sitl.mocap_accept import DONE, G_LAST_T, G_N, G_POS, OVERRUN, STOPPED, accept
+from sitl.mocap_accept import DONE, G_LAST_T, G_N, G_PREV, OVERRUN, STOPPED, accept
 from sitl.sensors import esc as esc_sensor
 from sitl.sensors.clock import H_COUNT, STAMP, VISIBLE
 from sitl.sensors.fc_gyro import RING_RATES
@@ -122,7 +122,7 @@ def deliver_gated(k, f, now_us, g):
                 if not accept(g, mocap_ring[r], kx):
                     reads[READ_IMU], reads[READ_MOCAP] = i, m
                     return STOPPED
-                mocap_in(o, q, kx, kp, kc, np.float64(g[G_LAST_T]), (g[G_POS], g[G_POS + 1], g[G_POS + 2]))
+                mocap_in(o, q, kx, kp, kc, np.float64(g[G_LAST_T]), (g[G_PREV], g[G_PREV + 1], g[G_PREV + 2]))
             m += 1
     power_ring = k.pow_r
     for j in range(reads[READ_POWER], p_end):
@@ -221,9 +221,14 @@ class Lockstep:
     def counts(self) -> np.ndarray:
         return self.fc.fast.counts
 
+    def _compiled_now(self) -> bool:
+        """Whether the next frame's samples go through the compiled intake (the world delivers them
+        to its rings, and the controller handles none itself)."""
+        return self._compiled_intake and self.world.delivered_sensors() is not None
+
     def _deliver(self, t_us: int) -> None:
         w, fc = self.world, self.fc
-        if self._compiled_intake and w.delivered_sensors() is not None:
+        if self._compiled_now():
             gated = self._gated
             if not (gated.deliver(fc.frame, t_us) if gated is not None else deliver(w.kernel, fc.frame, t_us)):
                 raise RuntimeError(_OVERRUN)
@@ -246,8 +251,7 @@ class Lockstep:
         # with no supervisor between the samples and the outer step and no SITL mocap input in front
         # of the fusion, the compiled intake runs inside run_frame: one compiled call a frame (each
         # costs ~1.5 us to dispatch and unbox)
-        fused = (self.supervisor is None and self._gated is None and self._compiled_intake
-                 and w.delivered_sensors() is not None)
+        fused = self.supervisor is None and self._gated is None and self._compiled_now()
         if not fused:
             self._deliver(t)
             if self.supervisor is not None:
@@ -270,9 +274,7 @@ class Lockstep:
     def compiled_gated_intake(self):
         """The controller's compiled intake object (`compiled_intake`) while the next frame's samples
         go through it, else None."""
-        if self._gated is None or not self._compiled_intake or self.world.delivered_sensors() is None:
-            return None
-        return self._gated
+        return self._gated if self._gated is not None and self._compiled_now() else None
 
     def run_until(self, t_us: int) -> None:
         while self.world.t_us < t_us:

@@ -23,12 +23,12 @@ MARGIN = 1e-9  # relative: a value this close to a limit goes to the Python path
 # the gate array `g` (float64): what the Python side's state is before a call (in) and what the
 # frames it accepted set (out)
 G_ARMED, G_FUSED, G_LAST_T, G_PREV, G_MAX_AGE_MS, G_GATE_M = 0, 1, 2, 3, 6, 7  # in (G_FUSED, G_LAST_T, G_PREV: also out)
-G_N, G_POS, G_Q, G_INNOV = 8, 9, 12, 16  # out: frames accepted, the last one's position, q (float32-rounded), innovation
-G_NOW = 19  # in: the endpoint's time (Endpoint.t_us: its input's arrival time, the frame's start in Sitl.step)
-G_RANGE_M, G_FOREIGN_US = 20, 21  # in: the input's position range (m) and the age from which a stamp is another clock's (us)
-G_JUDGE = 22  # in: 1 if the gate judges jumps against the estimate (the quad; a rig's frames: as on the ground)
-G_PREV_Q = 23  # in and out: the last pose's unit quaternion (with G_PREV its position: MocapGate._prev_pose)
-G_LEN = 27
+G_PREV_Q = 8  # in and out: the last pose's unit quaternion (with G_PREV its position: MocapGate._prev_pose)
+G_N, G_INNOV = 12, 13  # out: frames accepted, the last one's innovation
+G_NOW = 16  # in: the endpoint's time (Endpoint.t_us: its input's arrival time, the frame's start in Sitl.step)
+G_RANGE_M, G_FOREIGN_US = 17, 18  # in: the input's position range (m) and the age from which a stamp is another clock's (us)
+G_JUDGE = 19  # in: 1 if the gate judges jumps against the estimate (the quad; a rig's frames: as on the ground)
+G_LEN = 20
 DONE, STOPPED, OVERRUN = 0, 1, -1
 
 
@@ -40,7 +40,7 @@ def _f32(x):
 @njit(cache=True)
 def accept(g, row, kx):
     """Whether the endpoint's input and gate accept this mocap ring row beyond doubt (then its
-    position, q and innovation are in g); False: the Python path must judge it."""
+    pose (G_PREV, G_PREV_Q) and innovation are in g); False: the Python path must judge it."""
     x, y, z = _f32(row[RING_POS]), _f32(row[RING_POS + 1]), _f32(row[RING_POS + 2])
     qw, qx, qy, qz = _f32(row[RING_Q]), _f32(row[RING_Q + 1]), _f32(row[RING_Q + 2]), _f32(row[RING_Q + 3])
     limit = g[G_RANGE_M] * (1.0 - MARGIN)
@@ -67,8 +67,6 @@ def accept(g, row, kx):
         dx, dy, dz = x - px, y - py, z - pz
         if not math.sqrt(dx * dx + dy * dy + dz * dz) < (g[G_GATE_M] + slack) * (1.0 - MARGIN):
             return False
-    g[G_POS], g[G_POS + 1], g[G_POS + 2] = x, y, z
-    g[G_Q], g[G_Q + 1], g[G_Q + 2], g[G_Q + 3] = qw, qx, qy, qz
     g[G_INNOV], g[G_INNOV + 1], g[G_INNOV + 2] = x - px, y - py, z - pz
     g[G_PREV], g[G_PREV + 1], g[G_PREV + 2] = x, y, z
     g[G_PREV_Q], g[G_PREV_Q + 1], g[G_PREV_Q + 2], g[G_PREV_Q + 3] = uw, ux, uy, uz

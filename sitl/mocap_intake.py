@@ -33,7 +33,7 @@ from sitl.sensors.mocap import RING_POS, RING_Q
 from sitl.sensors.power import RING_I, RING_V
 from sitl.lockstep import deliver_gated
 from sitl.mocap_accept import (DONE, G_ARMED, G_FOREIGN_US, G_FUSED, G_GATE_M, G_INNOV, G_JUDGE, G_LAST_T, G_LEN,
-                               G_MAX_AGE_MS, G_N, G_NOW, G_POS, G_PREV, G_PREV_Q, G_Q, G_RANGE_M, OVERRUN,
+                               G_MAX_AGE_MS, G_N, G_NOW, G_PREV, G_PREV_Q, G_RANGE_M, OVERRUN,
                                STOPPED)  # fmt: skip
 from sitl.world import READ_MOCAP, READ_POWER
 
@@ -101,11 +101,9 @@ class GatedIntake:
         """What feed_mocap sets for n accepted frames, the last of them in g."""
         v = self.g.tolist()
         t = int(v[G_LAST_T])
-        qw, qx, qy, qz = v[G_Q : G_Q + 4]
-        norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # MocapInput.take's normalisation, to the bit
         self.input.last_t_us[SENDER] = t
         gate = self.gate
-        gate._prev_pose = (tuple(v[G_POS : G_POS + 3]), (qw / norm, qx / norm, qy / norm, qz / norm))
+        gate._prev_pose = (tuple(v[G_PREV : G_PREV + 3]), tuple(v[G_PREV_Q : G_PREV_Q + 4]))  # accept's unit q
         gate._repeats = 0
         gate._run_start_us = gate._run_last = None
         gate.counts[gate_rules.ACCEPT] += n

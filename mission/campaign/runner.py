@@ -54,17 +54,12 @@ def _worker_signals() -> None:
 ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-WARM_US = 200_000  # a warm-up flight: simulated time enough for the frames one by one and a quiet run
-
-
 def _warm() -> None:
     """A worker's start-up before its first task: the task function's imports (this module's), the
     compiled code loaded from numba's cache, a vehicle's set-up, as the first task would pay them."""
-    from mission import protocols
-    from mission.direct_vehicle import DirectVehicle
+    from mission.direct_vehicle import warm_up
 
-    with DirectVehicle(protocols.get("hover-over-fan"), 0) as v:
-        v.run_until(WARM_US)
+    warm_up()
 
 
 def start_local(workers: int) -> ProcessPoolExecutor:

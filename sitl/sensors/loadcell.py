@@ -245,9 +245,4 @@ class LoadCells(SampledSensor):
         return tuple([v != 0.0 for v in row[RING_HEALTHY : RING_HEALTHY + self.n]])
 
     def _sample(self, row: list[float]) -> LoadCellSample:
-        n = self.n
-        return LoadCellSample(
-            t_us=int(row[0]),
-            thrust=tuple(float(v) for v in row[RING_THRUST : RING_THRUST + n]),
-            healthy=tuple(bool(v) for v in row[RING_HEALTHY : RING_HEALTHY + n]),
-        )
+        return LoadCellSample(int(row[0]), tuple(row[RING_THRUST : RING_THRUST + self.n]), self.healthy_of(row))
