@@ -1,7 +1,8 @@
 """Closed-loop benchmark: the quad holding position over the fan at full throttle, 60 simulated s.
 
 All sensors and loops on, physics at 1 kHz, thrust loops at 500 Hz, outer loops at 100 Hz, on one
-core. Prints the hold error, the cost per 10 ms frame in wall and in this process's CPU time (less
+core, flown through `Lockstep.run_frames` (the frames between two reads of the truth in one
+compiled call, as `run_until` flies them). Prints the hold error, the cost per 10 ms frame in wall and in this process's CPU time (less
 sensitive than wall time to other work on a shared machine), `rtf_cpu=<simulated s per CPU s>`
 and, on its last line, `rtf=<simulated s per wall s>`. The first second is run untimed so numba's compile/cache load is
 not counted.
@@ -19,12 +20,14 @@ import time
 import numpy as np
 
 from flightstack.controller import FlightController
+from flightstack.scheduler import FRAME_US
 from flightstack.params.defs import make_param_table
 from flightstack.types import PositionSetpoint
 from sitl.lockstep import Lockstep
 from sitl.world import World
 
 HOLD = (0.0, 0.0, -1.0)
+TRUTH_EVERY = 10  # frames between the hold error's samples (10 Hz)
 
 
 def main() -> None:
@@ -49,8 +52,10 @@ def main() -> None:
     errs = []
     wall, cpu = time.perf_counter(), time.process_time()
     while r.t_us < end:
-        r.step_frame()
-        if r.frames % 10 == 0:
+        # the frames up to the next tenth (or the end) in one call, then its truth: the same frames
+        # and samples as step_frame() one by one with the truth read at every 10th
+        r.run_frames(min(TRUTH_EVERY - r.frames % TRUTH_EVERY, -(-(end - r.t_us) // FRAME_US)))
+        if r.frames % TRUTH_EVERY == 0:
             errs.append(world.truth().position)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     err = np.linalg.norm(np.array(errs) - np.array(HOLD), axis=1)

@@ -6,7 +6,9 @@
         its outer step (the commander plugs in here)
     r.t_us            simulated time, integer us (the world's clock)
     r.step_frame()    one outer-loop period: samples -> supervisor -> outer step -> ticks
-    r.run_until(t_us) frames until r.t_us >= t_us
+    r.run_frames(n)   n frames, as n step_frame() calls: those with no Python between them (no
+                      supervisor, the compiled intake) up to each World.sync in one compiled call
+    r.run_until(t_us) frames until r.t_us >= t_us (through run_frames)
     r.after_frame()   step_frame's tail after the loop (the count, World.sync when due), for a
                       runner that flew the frame's compiled part itself (sitl/quiet.py)
     r.frames          frames run
@@ -66,7 +68,7 @@ SYNC_FRAMES = SYNC_TICKS * scheduler.BASE_TICK_US // scheduler.FRAME_US
 _HANDLERS = ("on_imu", "on_mocap", "on_power")
 FS = float(scheduler.LOADCELL_HZ)
 _OUTER_DIV, _TICK_US, _THRUST_DIV = scheduler.OUTER_DIV, scheduler.BASE_TICK_US, scheduler.THRUST_DIV
-_THRUST_DT, _OUTER_DT = scheduler.THRUST_DT, scheduler.OUTER_DT
+_THRUST_DT, _OUTER_DT, _FRAME_US = scheduler.THRUST_DT, scheduler.OUTER_DT, scheduler.FRAME_US
 _ESC_VALUES, _ESC_CH = esc_sensor.RING_VALUES, esc_sensor.CH
 _OVERRUN = "sensor ring overrun: samples pending beyond a ring's length; poll more often"
 
@@ -196,6 +198,17 @@ def run_frame(k, f, t0_us, intake):
     return True
 
 
+@njit(cache=True)
+def run_frames(k, f, t0_us, n):
+    """n frames from t0_us, each `run_frame` with its intake, in one compiled call (for frames with no
+    Python between them: no supervisor, no World.sync). The frames flown whole: n, or the index of the
+    one in which a ring overran (stopped there, as run_frame stops)."""
+    for j in range(n):
+        if not run_frame(k, f, t0_us + j * _FRAME_US, True):
+            return j
+    return n
+
+
 class Lockstep:
     def __init__(self, world: World, fc: FlightController, supervisor: Supervisor | None = None) -> None:
         if world.n_rotors != fc.n_rotors:
@@ -245,13 +258,16 @@ class Lockstep:
         for s in w.poll_esc():
             fc.on_esc(s)
 
+    def _fused(self) -> bool:
+        """Whether the next frame is one compiled call (`run_frame` with its intake inside): no
+        supervisor between the samples and the outer step, no SITL mocap input in front of the
+        fusion, the samples through the compiled intake (each call costs ~1.5 us to dispatch and unbox)."""
+        return self.supervisor is None and self._gated is None and self._compiled_now()
+
     def step_frame(self) -> None:
         w = self.world
         t = w.t_us
-        # with no supervisor between the samples and the outer step and no SITL mocap input in front
-        # of the fusion, the compiled intake runs inside run_frame: one compiled call a frame (each
-        # costs ~1.5 us to dispatch and unbox)
-        fused = self.supervisor is None and self._gated is None and self._compiled_now()
+        fused = self._fused()
         if not fused:
             self._deliver(t)
             if self.supervisor is not None:
@@ -276,9 +292,33 @@ class Lockstep:
         go through it, else None."""
         return self._gated if self._gated is not None and self._compiled_now() else None
 
+    def run_frames(self, n: int) -> None:
+        """n frames, exactly as n step_frame() calls fly them. While they are fused (`_fused`: no
+        Python of the runner's between its samples and its ticks), the frames up to the next
+        World.sync go in one compiled call (`run_frames`): ~3 us of dispatch, unboxing and Python
+        a frame saved (docs/architecture.md "Speed"); otherwise frame by frame."""
+        if n < 0:
+            raise ValueError(f"frames to run must be >= 0, got {n}")
+        w = self.world
+        while n > 0:
+            if not self._fused():  # nothing but World.sync and the polls' pending rows change it
+                self.step_frame()
+                n -= 1
+                continue
+            m = min(n, self.frames_to_sync())
+            done = run_frames(w.kernel, self.fc.frame, w.t_us, m)
+            self.frames += done  # after_frame's count; its sync is due at the m-th frame at the earliest
+            if done < m:
+                raise RuntimeError(_OVERRUN)
+            if self.frames % SYNC_FRAMES == 0:
+                w.sync()
+            n -= m
+
     def run_until(self, t_us: int) -> None:
-        while self.world.t_us < t_us:
-            self.step_frame()
+        """Frames until t_us (run_frames: the frames left, rounded up)."""
+        left = t_us - self.world.t_us
+        if left > 0:
+            self.run_frames(-(-left // scheduler.FRAME_US))
 
 
 def _stamp(s) -> int:
