@@ -509,20 +509,12 @@ class World:
         if self.vehicle != "quad":
             pitch = beam_pitch(x)
         n = self.n_rotors
-        return Truth(
-            t_us=self.t_us,
-            position=tuple(float(v) for v in x[L.X_POS : L.X_POS + 3]),
-            velocity=tuple(float(v) for v in x[L.X_VEL : L.X_VEL + 3]),
-            q=tuple(float(v) for v in x[L.X_Q : L.X_Q + 4]),
-            roll=float(roll),
-            pitch=float(pitch),
-            yaw=float(yaw),
-            rates=tuple(float(v) for v in x[L.X_RATE : L.X_RATE + 3]),
-            rotor_speed=tuple(float(v) for v in x[L.X_OMEGA : L.X_OMEGA + n]),
-            rotor_thrust=tuple(float(v) for v in a[:, L.A_THRUST]),
-            bus_voltage=float(b[L.B_VOLT]),
-            bus_current=float(b[L.B_CURR]),
-        )
+        s = x.tolist()  # the state as Python floats in one call (a float() per element cost ~6x more)
+        # by position (t_us, position, velocity, q, roll, pitch, yaw, rates, rotor speed and thrust, bus)
+        return Truth(self.t_us, tuple(s[L.X_POS : L.X_POS + 3]), tuple(s[L.X_VEL : L.X_VEL + 3]),
+                     tuple(s[L.X_Q : L.X_Q + 4]), float(roll), float(pitch), float(yaw),
+                     tuple(s[L.X_RATE : L.X_RATE + 3]), tuple(s[L.X_OMEGA : L.X_OMEGA + n]),
+                     tuple(a[:, L.A_THRUST].tolist()), float(b[L.B_VOLT]), float(b[L.B_CURR]))  # fmt: skip
 
     def place(self, position, rotor_speed: float | None = None, yaw: float = 0.0) -> None:
         """Put the quad at `position` (NED, m), level, heading `yaw` (rad), at rest, rotors at `rotor_speed` (rad/s) if given."""
