@@ -534,7 +534,7 @@ class World:
         plant_outputs(x, pl.throttle, pl.p, pl.g, pl.a, pl.b, 0.0)  # no finite-difference kick
         self._fan_shape[L.MAX_ROTORS] = 0.0  # the held disc averages were of the old pose
         for name, sensor in self._delivered.items():  # samples measured before are not of this pose
-            sensor.delivery.take(2**62)
+            sensor.delivery.discard()
             self._pending[name].clear()
 
     # --- environment knobs ---------------------------------------------------------------------

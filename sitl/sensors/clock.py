@@ -132,7 +132,8 @@ class Delivery:
     def read(self, value: int) -> None:
         self.cursor[self.slot] = value
 
-    def poll(self, now_us: int) -> list[np.ndarray]:
+    def _unread(self) -> tuple[int, int]:
+        """(read, written) row counts; raises if more rows are pending than the ring holds."""
         written = int(self.state[self.count_index])
         read = self.read
         if written - read > self.ring.shape[0]:
@@ -140,6 +141,10 @@ class Delivery:
                 f"sensor ring overrun: {written - read} samples pending in a ring of "
                 f"{self.ring.shape[0]}; poll more often"
             )
+        return read, written
+
+    def poll(self, now_us: int) -> list[np.ndarray]:
+        read, written = self._unread()
         rows = []
         while read < written:
             row = self.ring[read % self.ring.shape[0]]
@@ -153,13 +158,10 @@ class Delivery:
     def rows(self, now_us: int) -> list[list[float]]:
         """`poll` as Python lists, one slice of the ring converted at once: for a reader of a few
         rows a frame in Python (the SITL's load-cell log), where `take`'s numpy calls cost more."""
-        written = int(self.state[self.count_index])
-        read = self.read
+        read, written = self._unread()
         n = self.ring.shape[0]
         if written == read:
             return []
-        if written - read > n:
-            raise RuntimeError(f"sensor ring overrun: {written - read} samples pending in a ring of {n}; poll more often")
         start = read % n
         stop = start + (written - read)
         rows = self.ring[start:stop].tolist() if stop <= n else self.ring[start:].tolist() + self.ring[: stop - n].tolist()
@@ -169,15 +171,17 @@ class Delivery:
         self.read = read + k
         return rows[:k] if k < len(rows) else rows
 
+    def discard(self) -> None:
+        """Every row written marked read, none copied (World.place: samples of the old pose); an
+        overrun raises as in `take`."""
+        self.read = self._unread()[1]
+
     def take(self, now_us: int) -> np.ndarray:
         """`poll` as one 2-D copy of the rows (numpy, no Python loop per row): for draining many
-        rows at once (World.sync's half-full rings, World.place's discard), where `poll`'s
+        rows at once (World.sync's half-full rings), where `poll`'s
         per-row copies cost ~3x the compiled ticks that wrote them (the plant alone, bench/plant.py)."""
-        written = int(self.state[self.count_index])
-        read = self.read
+        read, written = self._unread()
         n = self.ring.shape[0]
-        if written - read > n:
-            raise RuntimeError(f"sensor ring overrun: {written - read} samples pending in a ring of {n}; poll more often")
         start = read % n
         stop = start + (written - read)
         block = self.ring[start:stop] if stop <= n else np.concatenate((self.ring[start:], self.ring[: stop - n]))
