@@ -2,10 +2,10 @@
 
 All sensors and loops on, physics at 1 kHz, thrust loops at 500 Hz, outer loops at 100 Hz, on one
 core, flown through `Lockstep.run_frames` (the frames between two reads of the truth in one
-compiled call, as `run_until` flies them). Prints the hold error, the cost per 10 ms frame in wall and in this process's CPU time (less
-sensitive than wall time to other work on a shared machine), `rtf_cpu=<simulated s per CPU s>`
-and, on its last line, `rtf=<simulated s per wall s>`. The first second is run untimed so numba's compile/cache load is
-not counted.
+compiled call, as `run_until` flies them). Prints the hold error, the cost per 10 ms frame in wall
+and in this process's CPU time (less sensitive than wall time to other work on a shared machine),
+`rtf_cpu=<simulated s per CPU s>` and, on its last line, `rtf=<simulated s per wall s>`. The first
+second is run untimed so numba's compile/cache load is not counted.
 
     python bench/closed_loop.py [--seconds 60] [--seed 1] [--tfb 1]
 """
@@ -20,8 +20,8 @@ import time
 import numpy as np
 
 from flightstack.controller import FlightController
-from flightstack.scheduler import FRAME_US
 from flightstack.params.defs import make_param_table
+from flightstack.scheduler import FRAME_US
 from flightstack.types import PositionSetpoint
 from sitl.lockstep import Lockstep
 from sitl.world import World

@@ -307,7 +307,7 @@ class Lockstep:
                 continue
             m = min(n, self.frames_to_sync())
             done = run_frames(w.kernel, self.fc.frame, w.t_us, m)
-            self.frames += done  # after_frame's count; its sync is due at the m-th frame at the earliest
+            self.frames += done  # after_frame's count; m <= frames_to_sync: no sync falls inside the batch
             if done < m:
                 raise RuntimeError(_OVERRUN)
             if self.frames % SYNC_FRAMES == 0:
