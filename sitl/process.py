@@ -114,6 +114,10 @@ class SimKnobs:
         elif name.startswith("SIM_WIND_"):
             self._wind()
 
+    def next_start_us(self) -> int | None:
+        """When the first schedule waiting to start starts (None: none waits)."""
+        return min(self._pending.values()) if self._pending else None
+
     def step(self, t_us: int) -> None:
         """Start what is due at this frame (frames fall on every 100 ms boundary)."""
         if not self._pending:  # every frame but a few
@@ -272,6 +276,17 @@ class Sitl:
     @property
     def held(self) -> bool:
         return self._hold_us is not None and self.world.t_us >= self._hold_us
+
+    def next_timed_us(self) -> int | None:
+        """The first instant the frames' Python acts on by the clock alone: SIM_HOLD_AT, a SIM_
+        schedule's start (None: none is set); sitl/quiet.py's runs stop before it."""
+        times = [t for t in (self._hold_us, self.knobs.next_start_us()) if t is not None]
+        return min(times) if times else None
+
+    @property
+    def loadcells_seen(self) -> tuple | None:
+        """(ADC flags, fault codes) the last frame's load-cell health acted on (None before the first)."""
+        return self._loadcells_seen
 
     @property
     def ahead(self) -> bool:

@@ -29,8 +29,8 @@ import numpy as np
 from numba import njit
 
 from flightstack.commander.hold import H_FUSED, H_HAS_SP, H_SP, hold_commit, hold_frame, hold_plan
+from flightstack.health.battery import C_LEN, NOT_LOW, count_step
 from flightstack.scheduler import FRAME_US
-from flightstack.types import PowerSample
 from sitl.lockstep import _visible_end, deliver_gated, run_frame
 from sitl.mocap_accept import DONE, G_LAST_T, G_N, G_NOW
 from sitl.mocap_intake import GatedIntake
@@ -41,12 +41,13 @@ from sitl.world import READ_POWER
 
 STOP_BEFORE, STOP_AFTER_LOOP, STOP_IN_FRAME, STOP_OVERRUN = 0, 1, 2, -1
 MAX_FRAMES = 100  # most frames a run flies (its arrays' length)
-# the run array q (float64): the battery monitor (flightstack/health/battery.py) as its count
-# leaves it (in and out), its limits, and what the frames' Python side last saw (in)
-Q_BT_T, Q_BT_I, Q_BT_V, Q_MAH, Q_BELOW, Q_REASON = 0, 1, 2, 3, 4, 5  # stamps -1: None; reason 1: set
-Q_LOW_V, Q_TIMER, Q_CAP, Q_LOW_MAH = 6, 7, 8, 9
-Q_ACCEPTED, Q_POWER_N, Q_FAILED = 10, 11, 12  # out: mocap frames accepted, power readings counted; in: failed field
-Q_LC_FAULTS = 13  # in: the verdicts the commander announced (VehicleHealth.lc_faults), per rotor
+# the run array q (float64): the battery monitor's count (flightstack/health/battery.py C_*, in and
+# out) and a copy a frame's power readings are tried on, its limits, and what the frames' Python
+# side last saw (in)
+Q_COUNT, Q_TRY = 0, C_LEN
+Q_LOW_V, Q_TIMER, Q_CAP, Q_LOW_MAH = range(2 * C_LEN, 2 * C_LEN + 4)
+Q_ACCEPTED, Q_POWER_N, Q_FAILED = range(Q_LOW_MAH + 1, Q_LOW_MAH + 4)  # out: mocap frames accepted, power readings counted; in: failed field
+Q_LC_FAULTS = Q_FAILED + 1  # in: the verdicts the commander announced (VehicleHealth.lc_faults), per rotor
 Q_SEEN_FLAGS = Q_LC_FAULTS + MAX_ROTORS  # in: the ADC flags and codes Sitl._loadcell_health saw last
 Q_SEEN_CODES = Q_SEEN_FLAGS + MAX_ROTORS
 Q_LEN = Q_SEEN_CODES + MAX_ROTORS
@@ -54,29 +55,15 @@ O_FRAMES, O_CODE, O_ROTORS, O_SETPOINTS = range(4)  # the out array: frames flow
 
 
 @njit(cache=True)
-def _battery(q, ring, first, end, commit):
-    """BatteryMonitor.count on the power ring's rows first..end: False (q unchanged) if one would
-    set the low verdict; with `commit`, q takes the monitor's state after them."""
-    t0, cur, volt, mah, below = q[Q_BT_T], q[Q_BT_I], q[Q_BT_V], q[Q_MAH], q[Q_BELOW]
-    reason = q[Q_REASON] > 0.5
-    low_v, cap, low_mah = q[Q_LOW_V], q[Q_CAP], q[Q_LOW_MAH]
+def _battery(q, at, ring, first, end):
+    """BatteryMonitor.count (its count_step) on the power ring's rows first..end into the count at
+    q[at:]: False at the first row that sets the low verdict."""
+    c = q[at : at + C_LEN]
+    low_v, timer, cap, low_mah = q[Q_LOW_V], q[Q_TIMER], q[Q_CAP], q[Q_LOW_MAH]
     for j in range(first, end):
         r = j % ring.shape[0]
-        t, v, i = np.int64(ring[r, STAMP]), ring[r, RING_V], ring[r, RING_I]
-        if t0 >= 0.0 and t > t0:
-            mah += 0.5 * (cur + i) * (t - np.int64(t0)) * 1e-6 / 3.6
-        t0, cur, volt = np.float64(t), i, v
-        if low_v > 0.0 and 0.0 < v < low_v:
-            below = np.float64(t) if below < 0.0 else below
-            if not reason and (t - np.int64(below)) * 1e-6 >= q[Q_TIMER]:
-                return False
-        else:
-            below = -1.0
-        if not reason and cap > 0.0 and low_mah > 0.0 and cap - mah < low_mah:
+        if count_step(c, np.int64(ring[r, STAMP]), ring[r, RING_V], ring[r, RING_I], low_v, timer, cap, low_mah) != NOT_LOW:
             return False
-    if commit:
-        q[Q_BT_T], q[Q_BT_I], q[Q_BT_V], q[Q_MAH], q[Q_BELOW] = t0, cur, volt, mah, below
-        q[Q_POWER_N] += end - first
     return True
 
 
@@ -137,7 +124,9 @@ def run_quiet(k, f, g, h, q, lc_ring, lc_state, lc_cur, lc_slot, rec, rot, spt, 
         out[O_FRAMES] = j
         p_first = reads[READ_POWER]
         p_end = _visible_end(k.pow_r, k.pow_s, p_first, t)
-        if p_end < 0 or not _battery(q, k.pow_r, p_first, p_end, False):
+        if p_end > p_first:  # tried on a copy: nothing of a frame that stops before it runs
+            q[Q_TRY : Q_TRY + C_LEN] = q[Q_COUNT : Q_COUNT + C_LEN]
+        if p_end < 0 or not _battery(q, Q_TRY, k.pow_r, p_first, p_end):
             out[O_CODE] = STOP_BEFORE
             return
         g[G_NOW] = t  # Endpoint.t_us during the frame's intake: its start
@@ -148,7 +137,8 @@ def run_quiet(k, f, g, h, q, lc_ring, lc_state, lc_cur, lc_slot, rec, rot, spt, 
         if code != DONE:
             out[O_CODE] = STOP_IN_FRAME
             return
-        _battery(q, k.pow_r, p_first, reads[READ_POWER], True)
+        _battery(q, Q_COUNT, k.pow_r, p_first, reads[READ_POWER])  # the same rows: no verdict
+        q[Q_POWER_N] += reads[READ_POWER] - p_first
         if not hold_frame(h, f, t):
             out[O_CODE] = STOP_IN_FRAME
             return
@@ -193,18 +183,16 @@ class QuietFrames:
         self.holding = True
         if limit < 2:
             return 0, STOP_BEFORE
-        ep = sim.endpoint
         # a link or tlog reads every frame's telemetry; texts queued (a request, a knob) leave with a whole frame's
-        busy = ep.links or ep.tlog is not None or cmd.texts or ep._texts
-        plan = None if busy else hold_plan(cmd, t)
+        plan = hold_plan(cmd, t) if sim.endpoint.silent else None
         if plan is None:
             self.holding = False
             return 0, STOP_BEFORE
         n = min(limit, MAX_FRAMES, ls.frames_to_sync(), self._bound(t))
         intake = ls.compiled_gated_intake()
-        if n < 2 or type(intake) is not GatedIntake or sim._loadcells_seen is None:
+        if n < 2 or type(intake) is not GatedIntake or sim.loadcells_seen is None:
             return 0, STOP_BEFORE
-        h, cycle = plan
+        h, carry = plan
         self._load(intake)
         out, q = self.out, self.q
         run_quiet(world.kernel, sim.fc.frame, intake.g, h, q, *self._lc, self.rec, self.rot, self.spt, out, t, n,
@@ -212,7 +200,7 @@ class QuietFrames:
         m, code = int(out[O_FRAMES]), int(out[O_CODE])
         stepped = m + (code == STOP_AFTER_LOOP)  # frames whose commander step ran
         if stepped:
-            hold_commit(cmd, h, cycle, t + (stepped - 1) * FRAME_US, stepped)
+            hold_commit(cmd, h, carry, t + (stepped - 1) * FRAME_US, stepped)
             sim.endpoint.t_us = t + m * FRAME_US  # as a whole frame's telemetry or the next one's poll leaves it
         if q[Q_ACCEPTED] > 0.0:
             intake._accepted(int(q[Q_ACCEPTED]))
@@ -227,11 +215,10 @@ class QuietFrames:
         """Frames from t before anything the Python side does by the clock: SIM_HOLD_AT, a SIM_
         schedule's start, the GCS failsafe's timeout."""
         sim, n = self.sim, MAX_FRAMES
-        if sim._hold_us is not None:
-            n = min(n, _frames_before(sim._hold_us, t))
-        if sim.knobs._pending:
-            n = min(n, _frames_before(min(sim.knobs._pending.values()), t))
-        fs, p = sim.commander.failsafes, sim.commander._p
+        due = sim.next_timed_us()
+        if due is not None:
+            n = min(n, _frames_before(due, t))
+        fs, p = sim.commander.failsafes, sim.params.floats
         if int(p["FS_GCS_ENABLE"]) and fs.last_gcs_us is not None:  # frames with t - last <= the timeout
             n = min(n, max(0, int((fs.last_gcs_us + p["FS_GCS_TIMEOUT"] * 1e6 - t) // FRAME_US) + 1))
         return n
@@ -239,18 +226,18 @@ class QuietFrames:
     def _load(self, intake: GatedIntake) -> None:
         """q as the Python side stands before the run."""
         sim, q = self.sim, self.q
-        intake._load()  # the gate array as feed_mocap would read it
-        b, p = sim.commander.health.battery, sim.commander._p
-        q[Q_BT_T] = -1.0 if b._t_us is None else b._t_us
-        q[Q_BT_I], q[Q_BT_V], q[Q_MAH] = b._current, b._voltage, b._mah
-        q[Q_BELOW] = -1.0 if b._below_since is None else b._below_since
-        q[Q_REASON] = 1.0 if b._reason else 0.0
+        # the gate array as feed_mocap would read it: GatedIntake's own halves around its compiled call
+        # (`_load` here, `_accepted` after the run), called as its `deliver` calls them; this module is
+        # that call's second caller, in the same package, not a reader of the intake's state
+        intake._load()
+        p = sim.params.floats
+        q[Q_COUNT : Q_COUNT + C_LEN] = sim.commander.health.battery.counts
         q[Q_LOW_V], q[Q_TIMER] = p["BATT_LOW_VOLT"], p["BATT_LOW_TIMER"]
         q[Q_CAP], q[Q_LOW_MAH] = p["BATT_CAPACITY"], p["BATT_LOW_MAH"]
         q[Q_ACCEPTED] = q[Q_POWER_N] = 0.0
-        failed = sim.commander._failed_motor
+        failed = sim.commander.failed_motor
         q[Q_FAILED] = 0.0 if failed is None else failed + 1.0
-        flags, codes = sim._loadcells_seen
+        flags, codes = sim.loadcells_seen
         n = len(flags)
         q[Q_LC_FAULTS : Q_LC_FAULTS + n] = sim.commander.health.lc_faults
         q[Q_SEEN_FLAGS : Q_SEEN_FLAGS + n] = flags
@@ -258,11 +245,9 @@ class QuietFrames:
 
     def _commit_battery(self) -> None:
         """The monitor's state and the newest power reading as the run's counts left them."""
-        sim, v = self.sim, self.q.tolist()
-        b = sim.commander.health.battery
-        b._t_us, b._current, b._voltage, b._mah = int(v[Q_BT_T]), v[Q_BT_I], v[Q_BT_V], v[Q_MAH]
-        b._below_since = None if v[Q_BELOW] < 0.0 else int(v[Q_BELOW])
-        sim.endpoint.builder.power = PowerSample(b._t_us, b._voltage, b._current)
+        b = self.sim.commander.health.battery
+        b.counts[:] = self.q[Q_COUNT : Q_COUNT + C_LEN]
+        self.sim.endpoint.builder.power = b.last
 
 
 def _frames_before(t_end: int, t: int) -> int:

@@ -18,7 +18,7 @@ blind (flightstack/control/descent.py) until the load cells and the IMU say the 
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 from flightstack.commander import sticks as stk
 from flightstack.commander.arming import prearm_problem
@@ -52,6 +52,30 @@ class CommandRefused(Exception):
         super().__init__(reason)
         self.reason = reason
         self.temporary = temporary
+
+
+class HoldState(NamedTuple):
+    """The frame step's state a compiled hold flies on (flightstack/commander/hold.py):
+    `Commander.hold_state` exports it, `restore_hold_state` takes back the first fields after the
+    held frames. What the step comes to read or set on a held frame belongs here (or among what
+    makes hold_plan refuse)."""
+
+    t_us: int  # the last step's
+    trim: tuple[float, float]
+    mass: float
+    lead: Lead
+    carrot: Carrot | None
+    goal: Vec3
+    memo: tuple[tuple[Carrot, Carrot], ...]  # _shaped's memo (its carrots by identity) ...
+    memo_of: tuple  # ... and what it is for
+    ground_since: int | None
+    # read only
+    yaw: float
+    blind: bool
+    velocity: Vec3 | None
+    failed_motor: int | None  # the failed-rotor hand-over announced last
+    limits: Limits | None  # the speed limits the step flies with; None if it would make them again
+    gains: tuple[Vec3, Vec3] | None  # None: the step makes them again
 
 
 class Commander:
@@ -310,6 +334,24 @@ class Commander:
     @property
     def sticks(self) -> stk.Sticks | None:
         return self._sticks
+
+    @property
+    def failed_motor(self) -> int | None:
+        """The failed-rotor hand-over announced last (the controller's fc.failed_motor once a step saw it)."""
+        return self._failed_motor
+
+    def hold_state(self) -> HoldState:
+        """The frame step's state for a compiled hold (HoldState)."""
+        of = (self._landing_now(), self._speed_xy, self._speed_up, self._speed_dn)  # as _limits
+        return HoldState(self._t_us, self._trim, self._mass, self._lead, self._carrot, self._goal, tuple(self._memo),
+                         self._memo_of, self._ground_since, self._yaw, self._blind, self._velocity,
+                         self._failed_motor, self._limits_now if of == self._limits_of else None, self._gains)
+
+    def restore_hold_state(self, s: HoldState) -> None:
+        """The frame step's state after held frames (HoldState's fields up to ground_since)."""
+        self._t_us, self._trim, self._mass, self._lead, self._carrot = s.t_us, s.trim, s.mass, s.lead, s.carrot
+        self._goal, self._memo_of, self._ground_since = s.goal, s.memo_of, s.ground_since
+        self._memo[:] = s.memo
 
     def _mission_running(self) -> bool:
         return self.mode is Mode.AUTO and self.fc.armed and self.executor is not None and not self.executor.finished

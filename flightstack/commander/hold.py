@@ -11,7 +11,9 @@ controller. `hold_plan` says whether the next step is such a frame and puts that
 `hold_frame` is that step in compiled code, with the same operations in the same order (results
 equal to the bit: tests/sitl/test_quiet.py flies the same frames both ways), or False where the step
 would do anything else (the mocap no longer fresh, or stale); `hold_commit` writes the state of the
-frames flown back into the commander.
+frames flown back into the commander. The commander's state goes both ways through its
+`hold_state` / `restore_hold_state` (commander.HoldState), its health monitor's through
+VehicleHealth.held.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from flightstack.commander.carrot_step import same_bits, shape_to_goal
-from flightstack.commander.commander import LAND_PUSH_M, ON_GROUND_ALT_M, ON_GROUND_VZ, TRIM_TAU_S
+from flightstack.commander.commander import LAND_PUSH_M, ON_GROUND_ALT_M, ON_GROUND_VZ, TRIM_TAU_S, HoldState
 from flightstack.commander.modes import RIG_VEHICLES, Mode
 from flightstack.commander.trajectory import Carrot, Lead
 from flightstack.scheduler import FRAME_US
@@ -48,16 +50,17 @@ H_LEN = H_SP + 55
 
 
 def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
-    """(h, the cycle's carrots, or for MOVING whether the memo is kept) if the commander's step at
-    t_us holds (module doc), else None."""
+    """(h, what hold_commit takes with it) if the commander's step at t_us holds (module doc), else
+    None."""
     fc, fs, health = cmd.fc, cmd.failsafes, cmd.health
-    if cmd._sticks is not None:
+    if cmd.sticks is not None:
         return None
+    s = cmd.hold_state()
     armed = fc.armed
     level = armed and cmd.vehicle in RIG_VEHICLES and cmd.mode is Mode.STABILIZE  # never in flight: no failsafes
     landing = cmd.mode is Mode.LAND
     if armed and not level and (cmd.vehicle != "quad" or not (landing or cmd.mode in HOLD_MODES) or cmd.landed
-                                or cmd._blind or cmd._velocity is not None or fs.mocap_lost or fs.gcs_lost
+                                or s.blind or s.velocity is not None or fs.mocap_lost or fs.gcs_lost
                                 or fs.last_mocap_us is None):
         return None
     h = np.zeros(H_LEN)
@@ -65,44 +68,43 @@ def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
         h[H_SP : H_SP + 3], h[H_HAS_SP] = cmd.setpoint.position, 1.0
     if not armed:  # the step only keeps the time
         h[H_KIND] = IDLE
-        return h, ()
-    if not cmd._t_us or t_us - cmd._t_us != FRAME_US or health.fence_on:
+        return h, (s, ())
+    if not s.t_us or t_us - s.t_us != FRAME_US or health.fence_on:
         return None
     if (health.battery.low and not health.battery_low_handled) or list(fc.loadcell_codes()) != health.lc_faults:
         return None
-    if fc.failed_motor != cmd._failed_motor:
+    if fc.failed_motor != s.failed_motor:
         return None
     if level:
         thrust = float(cmd.params["ATT_THR_DEF"])
         if thrust < 0.0:
             return None
-        h[H_KIND], h[H_YAW], h[H_THRUST] = LEVEL, cmd._yaw, thrust
+        h[H_KIND], h[H_YAW], h[H_THRUST] = LEVEL, s.yaw, thrust
         h[H_LANDED], h[H_HOME_Z] = cmd.landed, cmd.home[2]
-        return h, ()
-    lim, dt = cmd._limits_now, max(0.0, (t_us - cmd._t_us) * 1e-6)
-    limits_of = (landing, cmd._speed_xy, cmd._speed_up, cmd._speed_dn)  # Commander._limits
-    if cmd._gains is None or cmd._carrot is None or cmd._limits_of != limits_of or not dt > 0.0:
+        return h, (s, ())
+    lim, dt = s.limits, max(0.0, (t_us - s.t_us) * 1e-6)
+    if s.gains is None or s.carrot is None or lim is None or not dt > 0.0:
         return None
-    goal, lim_memo, dt_memo = cmd._memo_of
-    kept = not landing and goal is cmd._goal and lim_memo is lim and dt == dt_memo  # the memo is looked up
-    cycle = _cycle(cmd._memo, cmd._carrot) if kept else None
-    p = cmd._p
+    goal, lim_memo, dt_memo = s.memo_of
+    kept = not landing and goal is s.goal and lim_memo is lim and dt == dt_memo  # the memo is looked up
+    cycle = _cycle(s.memo, s.carrot) if kept else None
+    p = cmd.params.floats
     if cycle is not None:
         if cmd.taking_off:  # held, but not yet within CMD_WP_RADIUS of the take-off height: one by one
             return None
         h[H_KIND], h[H_NCYC] = POSITION, len(cycle)
         for i, c in enumerate(cycle):
             h[H_CYC + 9 * i : H_CYC + 9 * i + 9] = c.position + c.velocity + c.accel
-    elif kept and any(was is cmd._carrot for was, _ in cmd._memo):
+    elif kept and any(was is s.carrot for was, _ in s.memo):
         return None  # a memo hit that does not close a cycle: flown one by one
     else:
-        c = cmd._carrot
-        g = (cmd._goal[0], cmd._goal[1], cmd.home[2] + LAND_PUSH_M) if landing else cmd._goal  # _update_goal
+        c = s.carrot
+        g = (s.goal[0], s.goal[1], cmd.home[2] + LAND_PUSH_M) if landing else s.goal  # _update_goal
         h[H_KIND], h[H_GOAL : H_GOAL + 3] = MOVING, g
         h[H_LIM : H_LIM + 5] = lim.speed_xy, lim.speed_up, lim.speed_dn, lim.accel_xy, lim.accel_z
         h[H_RADIUS], h[H_TAKING_OFF], h[H_LANDING] = p["CMD_WP_RADIUS"], cmd.taking_off, landing
         h[H_HOME_Z] = cmd.home[2]
-        was = [w for w, _ in cmd._memo] if kept else []
+        was = [w for w, _ in s.memo] if kept else []
         h[H_NW] = len(was)
         for i, w in enumerate(was):
             h[H_W + 9 * (i + 2 - len(was)) : H_W + 9 * (i + 3 - len(was))] = w.position + w.velocity + w.accel
@@ -111,11 +113,11 @@ def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
     h[H_HAS_SP] = 1.0
     h[H_FUSED], h[H_LOST_US], h[H_STALE_US] = fs.last_mocap_us, p["FS_EKF_TIMEOUT"] * 1e6, p["EST_DR_TIME"] * 1e6
     h[H_A], h[H_DT] = min(1.0, dt / TRIM_TAU_S), dt
-    h[H_TRIM : H_TRIM + 2], h[H_MASS] = cmd._trim, cmd._mass
-    h[H_DELTA : H_DELTA + 3], h[H_INT : H_INT + 3] = cmd._lead.delta, cmd._lead.integral
-    h[H_KP : H_KP + 3], h[H_KI : H_KI + 3] = cmd._gains
-    h[H_YAW] = cmd._yaw
-    return h, cycle
+    h[H_TRIM : H_TRIM + 2], h[H_MASS] = s.trim, s.mass
+    h[H_DELTA : H_DELTA + 3], h[H_INT : H_INT + 3] = s.lead.delta, s.lead.integral
+    h[H_KP : H_KP + 3], h[H_KI : H_KI + 3] = s.gains
+    h[H_YAW] = s.yaw
+    return h, (s, cycle)
 
 
 def _cycle(memo, c) -> tuple | None:
@@ -129,46 +131,44 @@ def _cycle(memo, c) -> tuple | None:
     return (c, nxt) if back is c else None
 
 
-def hold_commit(cmd, h: np.ndarray, cycle: tuple, t_us: int, steps: int) -> None:
+def hold_commit(cmd, h: np.ndarray, plan: tuple, t_us: int, steps: int) -> None:
     """The state after `steps` held frames, the last of them at t_us, into the commander (as its steps
-    leave it)."""
+    leave it); plan: what hold_plan gave with h."""
+    s, cycle = plan
     v = h.tolist()
-    cmd._t_us = t_us
     if v[H_KIND] == IDLE:
+        cmd.restore_hold_state(s._replace(t_us=t_us))
         return
-    health = cmd.health  # VehicleHealth.step with the fence off, nothing found
-    health.avoiding = False
-    health.breached, health.floor_on, health._backup, health.fence_recovery = 0, False, {}, None
+    cmd.health.held()  # VehicleHealth.step with the fence off, nothing found
     if v[H_KIND] == LEVEL:
+        cmd.restore_hold_state(s._replace(t_us=t_us))
         return
-    cmd._trim, cmd._mass = (v[H_TRIM], v[H_TRIM + 1]), v[H_MASS]
-    cmd._lead = Lead(tuple(v[H_DELTA : H_DELTA + 3]), tuple(v[H_INT : H_INT + 3]))
-    if v[H_KIND] == MOVING:
-        _commit_carrots(cmd, v, cycle, steps)
-    else:
-        cmd._carrot = cycle[int(v[H_PHASE])]
-    cmd.setpoint = PositionSetpoint(t_us, tuple(v[H_SP : H_SP + 3]), cmd._carrot.velocity, cmd._yaw)
-    cmd._ground_since = None  # _detect_landing, not landing
+    lead = Lead(tuple(v[H_DELTA : H_DELTA + 3]), tuple(v[H_INT : H_INT + 3]))
+    s = s._replace(t_us=t_us, trim=(v[H_TRIM], v[H_TRIM + 1]), mass=v[H_MASS], lead=lead,
+                   ground_since=None)  # _detect_landing, not landing
+    s = _moved(s, v, cycle, steps, cmd.home) if v[H_KIND] == MOVING else s._replace(carrot=cycle[int(v[H_PHASE])])
+    cmd.restore_hold_state(s)
+    cmd.setpoint = PositionSetpoint(t_us, tuple(v[H_SP : H_SP + 3]), s.carrot.velocity, s.yaw)
 
 
-def _commit_carrots(cmd, v: list, plan: tuple, steps: int) -> None:
-    """A MOVING run's carrots into the commander: the last, and `Commander._shaped`'s memo as its
-    steps leave it (the carrots of the last two steps; LAND makes a new goal every step)."""
+def _moved(s: HoldState, v: list, plan: tuple, steps: int, home) -> HoldState:
+    """A MOVING run's carrots into the hold state s (as of its start): the last, and
+    `Commander._shaped`'s memo as its steps leave it (the carrots of the last two steps; LAND makes
+    a new goal every step)."""
     (kept,) = plan
     c = H_C
     last = Carrot(tuple(v[c : c + 3]), tuple(v[c + 3 : c + 6]), tuple(v[c + 6 : c + 9]))
-    before = cmd._carrot if steps == 1 else _carrot_at(v, H_W + 9)  # the newer remembered one: the step's start
+    before = s.carrot if steps == 1 else _carrot_at(v, H_W + 9)  # the newer remembered one: the step's start
     if steps == 1:
-        memo = (list(cmd._memo) if kept else [])[-1:] + [(before, last)]
+        memo = (list(s.memo) if kept else [])[-1:] + [(before, last)]
     else:
-        older = cmd._carrot if steps == 2 else _carrot_at(v, H_W)
+        older = s.carrot if steps == 2 else _carrot_at(v, H_W)
         memo = [(older, before), (before, last)]
+    goal = s.goal
     if v[H_LANDING] > 0.5:  # the memo cleared by every step's new goal
-        cmd._goal = (cmd._goal[0], cmd._goal[1], cmd.home[2] + LAND_PUSH_M)
+        goal = (goal[0], goal[1], home[2] + LAND_PUSH_M)
         memo = memo[-1:]
-    cmd._memo[:] = memo
-    cmd._memo_of = (cmd._goal, cmd._limits_now, v[H_DT])
-    cmd._carrot = last
+    return s._replace(carrot=last, goal=goal, memo=tuple(memo), memo_of=(goal, s.limits, v[H_DT]))
 
 
 def _carrot_at(v: list, i: int) -> Carrot:

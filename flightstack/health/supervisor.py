@@ -177,8 +177,8 @@ class VehicleHealth:
         return None
 
     def _fence(self, t_us: int, position: Vec3, home: Vec3, in_flight: bool, landing: bool) -> list[Event]:
-        if not self.fence_on:  # switched off: its breaches are forgotten (AC_Fence::enable(false))
-            self.breached, self.floor_on, self._backup, self.fence_recovery = 0, False, {}, None
+        if not self.fence_on:
+            self._fence_off()
             return []
         cfg = self.fence_config()
         height = home[2] - position[2]
@@ -206,6 +206,16 @@ class VehicleHealth:
         what = f": {mode.name}" if mode else ""
         self.fence_recovery = mode or self.fence_recovery
         return margin_events + [(CRITICAL, f"Fence breach ({fence.describe(new)}){what}", mode)]
+
+    def _fence_off(self) -> None:
+        """The fence switched off: its breaches are forgotten (AC_Fence::enable(false))."""
+        self.breached, self.floor_on, self._backup, self.fence_recovery = 0, False, {}, None
+
+    def held(self) -> None:
+        """What `step` leaves of a frame with the fence off and nothing to announce (the frames a
+        compiled hold flies, flightstack/commander/hold.py)."""
+        self.avoiding = False
+        self._fence_off()
 
     def _margins(self, t_us: int, position: Vec3, home: Vec3, cfg: fence.FenceConfig) -> list[Event]:
         """FENCE_OPTIONS bit 2: "Circle fence in 0.4m" on entering a fence's margin and every

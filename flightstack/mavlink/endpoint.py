@@ -217,6 +217,12 @@ class Endpoint:
         self._last_text[text] = self.t_us
         self._texts.append((severity, text))
 
+    @property
+    def silent(self) -> bool:
+        """Whether a frame's telemetry has nothing to send: no link or tlog reads it and no text waits
+        (the commander's or queued here). sitl/quiet.py flies frames in one call only then."""
+        return not self.links and self.tlog is None and not self.cmd.texts and not self._texts
+
     def _next_text_id(self) -> int:
         self._text_id = self._text_id % 65535 + 1  # 1..65535: 0 means "not chunked"
         return self._text_id

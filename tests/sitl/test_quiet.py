@@ -41,8 +41,8 @@ def _state(v: DirectVehicle) -> str:
     skip = {"fc", "params", "_p", "health", "failsafes", "executor", "_memo", "_memo_of", "_limits_now", "origin"}
     commander = {k: x for k, x in vars(cmd).items() if k not in skip}
     fs = cmd.failsafes
-    rest = (fs.last_gcs_us, fs.last_mocap_us, fs.gcs_lost, fs.mocap_lost, b._t_us, b._current, b._voltage, b._mah,
-            b._below_since, b._reason, health.lc_faults, health.avoiding, health.breached, health.log,
+    rest = (fs.last_gcs_us, fs.last_mocap_us, fs.gcs_lost, fs.mocap_lost, b.counts.tobytes(), b.state,
+            health.lc_faults, health.avoiding, health.breached, health.log,
             tuple(gate.counts), gate._prev_pose, gate._repeats,
             dict(ep.mocap.last_t_us), ep.builder.innovation, ep.builder.power, ep.t_us, sim._loadcells_seen,
             sim.world.loadcells.delivery.read, sim.lockstep.frames, sim.world.t_us)
