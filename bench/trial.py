@@ -13,8 +13,8 @@
                                      call) and the runner around them (the vehicle's load-cell
                                      health and telemetry events, the trial's recorder and script);
                                      last line `runner_share=<the runner's fraction>` without
-                                     the bench's own clocks (~1 us a call: 8 a frame one by one,
-                                     ~3 of them in the runner's time, ~6 a quiet run, ~2 the runner's)
+                                     the bench's own clocks (~1 us a call: 6 a frame one by one,
+                                     ~1 of them in the runner's time, ~6 a quiet run, ~2 the runner's)
 """
 
 from __future__ import annotations
@@ -34,17 +34,15 @@ def timed(args: list[str]) -> float:
 
 
 def direct(runs: int) -> None:
-    from flightstack.scheduler import FRAME_US
     from mission.trial import Job, fly_job
     from sitl import lockstep, quiet
     from sitl.lockstep import Lockstep
-    from sitl.process import Sitl
 
     # CPU seconds: inside Lockstep.step_frame (frames one by one), inside QuietFrames.run (quiet runs)
-    # and its compiled run_quiet, inside Sitl.step; frames one by one and quiet
-    inside = {"frame": 0.0, "quiet": 0.0, "run_quiet": 0.0, "sitl": 0.0, "frames": 0, "quiet_frames": 0, "quiet_calls": 0}
+    # and its compiled run_quiet; frames one by one and quiet
+    inside = {"frame": 0.0, "quiet": 0.0, "run_quiet": 0.0, "frames": 0, "quiet_frames": 0, "quiet_calls": 0}
     parts = {"run_frame": 0.0, "intake": 0.0}  # CPU inside a frame one by one: the compiled closed loop, the intake
-    step_frame, sitl_step, run_frame, deliver = Lockstep.step_frame, Sitl.step, lockstep.run_frame, Lockstep._deliver
+    step_frame, run_frame, deliver = Lockstep.step_frame, lockstep.run_frame, Lockstep._deliver
     quiet_run, run_quiet, after_frame = quiet.QuietFrames.run, quiet.run_quiet, Lockstep.after_frame
     in_step = [False]
 
@@ -88,7 +86,7 @@ def direct(runs: int) -> None:
 
     with tempfile.TemporaryDirectory() as out:
         fly_job(Job("hover-over-fan", "thrust", 1, 1, True, out), lambda k: None)  # warm-up: numba cache, imports
-        Lockstep.step_frame, Sitl.step = timed("frame", timed_step_frame, "frames"), timed("sitl", sitl_step)
+        Lockstep.step_frame = timed("frame", timed_step_frame, "frames")
         Lockstep.after_frame = timed_after_frame
         quiet.QuietFrames.run, quiet.run_quiet = timed("quiet", quiet_run, "quiet_frames"), timed("run_quiet", run_quiet)
         lockstep.run_frame, Lockstep._deliver = timed_part("run_frame", run_frame), timed_part("intake", deliver)
@@ -110,9 +108,10 @@ def direct(runs: int) -> None:
     print(f"around them: {(cpu - in_frames) / (one + q) * 1e6:.1f} us a frame, {cpu - in_frames:.3f} s in all "
           f"(Sitl.step's load-cell health and telemetry events, the trial's recorder and script)")
     print(f"  (the bench's clock: process_time costs {clock_us:.1f} us a call here; taken off below, "
-          f"~3 calls a frame one by one and 2 a quiet run in the runner's time)")
-    runner_s = (cpu - in_frames) - (3 * one + 2 * calls) * clock_us * 1e-6
-    total_s = cpu - (8 * one + 6 * calls) * clock_us * 1e-6
+          f"~1 call a frame one by one and 2 a quiet run in the runner's time)")
+    # a timer's two calls: one inside what it times, one outside; nested timers wholly inside
+    runner_s = (cpu - in_frames) - (one + 2 * calls) * clock_us * 1e-6
+    total_s = cpu - (6 * one + 6 * calls) * clock_us * 1e-6
     print(f"runner_share (clocks included) {(cpu - in_frames) / cpu:.2f}")
     print(f"runner_share={runner_s / total_s:.2f}")
 
