@@ -143,7 +143,7 @@ def health_tick(f, t_us):
     d, q = f.lc_det, f.lc_q
     for i in range(d.shape[0]):
         if lc.stale(q[lc.Q_ENABLE], q[lc.Q_STALE], d[i].fault, d[i].seen, d[i].t_last, t_us):
-            lc.latch(d, i, np.int64(lc.STALE), t_us)
+            lc.latch(d, i, lc.STALE, t_us)
         if d[i].fault != lc.OK:  # the other arrays only then: each field read costs a reference count
             rotor_action(d, f.state, f.enabled, f.outer[0], f.outer_params, i)
 

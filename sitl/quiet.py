@@ -55,10 +55,10 @@ O_FRAMES, O_CODE, O_ROTORS, O_SETPOINTS = range(4)  # the out array: frames flow
 
 
 @njit(cache=True)
-def _battery(q, at, ring, first, end):
-    """BatteryMonitor.count (its count_step) on the power ring's rows first..end into the count at
-    q[at:]: False at the first row that sets the low verdict."""
-    c = q[at : at + C_LEN]
+def _battery(c, q, ring, first, end):
+    """BatteryMonitor.count (its count_step) on the power ring's rows first..end into the count c
+    (a view of q: an index would be a literal, a specialisation each): False at the first row that
+    sets the low verdict."""
     low_v, timer, cap, low_mah = q[Q_LOW_V], q[Q_TIMER], q[Q_CAP], q[Q_LOW_MAH]
     for j in range(first, end):
         r = j % ring.shape[0]
@@ -119,14 +119,16 @@ def run_quiet(k, f, g, h, q, lc_ring, lc_state, lc_cur, lc_slot, rec, rot, spt, 
     out: frames flown whole, the stop (the n-th frame always stops after its loop), rows recorded."""
     out[O_FRAMES] = out[O_ROTORS] = out[O_SETPOINTS] = 0
     reads = k.reads
+    # the battery's count, and a copy a frame's power readings are tried on: nothing of a frame that stops before it runs
+    count, trial = q[Q_COUNT : Q_COUNT + C_LEN], q[Q_TRY : Q_TRY + C_LEN]
     for j in range(n):
         t = t0_us + j * FRAME_US
         out[O_FRAMES] = j
         p_first = reads[READ_POWER]
         p_end = _visible_end(k.pow_r, k.pow_s, p_first, t)
-        if p_end > p_first:  # tried on a copy: nothing of a frame that stops before it runs
-            q[Q_TRY : Q_TRY + C_LEN] = q[Q_COUNT : Q_COUNT + C_LEN]
-        if p_end < 0 or not _battery(q, Q_TRY, k.pow_r, p_first, p_end):
+        if p_end > p_first:
+            trial[:] = count
+        if p_end < 0 or not _battery(trial, q, k.pow_r, p_first, p_end):
             out[O_CODE] = STOP_BEFORE
             return
         g[G_NOW] = t  # Endpoint.t_us during the frame's intake: its start
@@ -137,7 +139,7 @@ def run_quiet(k, f, g, h, q, lc_ring, lc_state, lc_cur, lc_slot, rec, rot, spt, 
         if code != DONE:
             out[O_CODE] = STOP_IN_FRAME
             return
-        _battery(q, Q_COUNT, k.pow_r, p_first, reads[READ_POWER])  # the same rows: no verdict
+        _battery(count, q, k.pow_r, p_first, reads[READ_POWER])  # the same rows: no verdict
         q[Q_POWER_N] += reads[READ_POWER] - p_first
         if not hold_frame(h, f, t):
             out[O_CODE] = STOP_IN_FRAME

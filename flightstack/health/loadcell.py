@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, typeof, types
 
 from flightstack.bundle import records
 from flightstack.control import thrust_loop as tl
@@ -95,11 +95,14 @@ def thresholds(params: ParamTable, out: np.ndarray | None = None) -> np.ndarray:
     return q
 
 
-@njit(cache=True)
+# latch's types, given: numba types a verdict code passed as a module constant (RANGE, ...) as its
+# literal value, and without them would compile a latch per code (five of them, ~1 s of a cold start)
+LATCH_SIGNATURE = types.int64(typeof(np.zeros(1, DET)), types.int64, types.int64, types.int64)
+
+
+@njit(LATCH_SIGNATURE, cache=True)
 def latch(d, i, code, t_us):
-    """Rotor i's verdict `code` at t_us unless one is latched already; returns the latched verdict.
-    Callers pass the code as np.int64(CODE): numba types a bare module constant as its literal
-    value and would compile a latch per verdict code (five of them, ~1 s of a cold start)."""
+    """Rotor i's verdict `code` at t_us unless one is latched already; returns the latched verdict."""
     if d[i].fault == OK:
         d[i].fault = code
         d[i].t_fault = t_us
@@ -133,11 +136,11 @@ def check_reading(d, i, q, p, t_us, reading, inertial, throttle):
         return OK
     model = thrust_for_throttle(throttle, p[tl.P_KT], p[tl.P_KQ], p[tl.P_LAM], p[tl.P_RES], p[tl.P_VBUS])
     if not math.isfinite(reading):
-        return latch(d, i, np.int64(RANGE), t_us)
+        return latch(d, i, RANGE, t_us)
     if reading < q[Q_MIN] or reading > q[Q_MAX]:
         r.out += 1.0
         if r.out >= RANGE_READINGS:
-            return latch(d, i, np.int64(RANGE), t_us)
+            return latch(d, i, RANGE, t_us)
     else:
         r.out = 0.0
     if r.seen == 0.0:
@@ -161,9 +164,9 @@ def check_reading(d, i, q, p, t_us, reading, inertial, throttle):
     r.seen += 1.0
     r.t_last = t_us
     if (t_us - r.t_same) * 1e-6 >= q[Q_STUCK_T]:
-        return latch(d, i, np.int64(STUCK), t_us)
+        return latch(d, i, STUCK, t_us)
     if _bits(int(r.jumps)) * 2 >= JUMP_HISTORY:
-        return latch(d, i, np.int64(NOISE), t_us)
+        return latch(d, i, NOISE, t_us)
     bound = max(q[Q_RES_N], q[Q_RES_FR] * abs(r.model))
     if abs(r.meas - r.model) > bound:
         if r.t_res < 0.0:
@@ -190,7 +193,7 @@ def check_fresh(d, i, q, t_us):
     """At the thrust-loop rate, rotor i (its row of d): STALE once no reading arrived for LC_FS_STALE
     (after the first). Returns the verdict."""
     if stale(q[Q_ENABLE], q[Q_STALE], d[i].fault, d[i].seen, d[i].t_last, t_us):
-        return latch(d, i, np.int64(STALE), t_us)
+        return latch(d, i, STALE, t_us)
     return int(d[i].fault)
 
 

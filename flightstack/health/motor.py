@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from flightstack import scheduler
@@ -124,8 +123,7 @@ def check_round(o, q, det, p, readings, inertial, rs, held_t, t_us):
     # scalars, not a slice: a view costs each per-rotor call a reference-count pair
     q_mot = (q[ol.Q_MOT], q[ol.Q_MOT + 1], q[ol.Q_MOT + 2], q[ol.Q_MOT + 3], q[ol.Q_MOT + 4])
     alpha = (o.alpha[0], o.alpha[1])
-    # np.int64: a bare -1 is typed as its literal while `low` is inferred, and latch compiled for it too
-    low, n_low, model_low = np.int64(-1), 0, 0.0
+    low, n_low, model_low = -1, 0, 0.0
     for i in range(readings.shape[0]):
         if not math.isfinite(readings[i]) or det[i].fault != lc.OK:
             continue
@@ -149,6 +147,6 @@ def check_round(o, q, det, p, readings, inertial, rs, held_t, t_us):
     else:  # at the commanded speed: the rounds in a row must span the air's dips
         dead = o.mot_n[low] >= max(q_mot[M_N], held_t * scheduler.LOADCELL_HZ)
     if dead:
-        lc.latch(det, low, np.int64(lc.MOTOR), t_us)
+        lc.latch(det, low, lc.MOTOR, t_us)
         return low
     return -1

@@ -176,7 +176,7 @@ def check_thrust_sum(v, vq, d, p, st, enabled, hubs, mass, imu_t, alpha, f_z, bi
         return -1
     i = attribute(v.r_sum, (v.tau[0], v.tau[1]), hubs, vq[VQ_ARM])
     if i >= 0:
-        lc.latch(d, i, np.int64(lc.SUM), t_us)
+        lc.latch(d, i, lc.SUM, t_us)
     return i
 
 

@@ -61,9 +61,10 @@ def _quiet_count(samples: list[PowerSample], p: ParamTable) -> tuple[np.ndarray,
     q[quiet.Q_LOW_V], q[quiet.Q_TIMER] = p["BATT_LOW_VOLT"], p["BATT_LOW_TIMER"]
     q[quiet.Q_CAP], q[quiet.Q_LOW_MAH] = p["BATT_CAPACITY"], p["BATT_LOW_MAH"]
     end = 0
-    while end < len(samples) and quiet._battery(q, quiet.Q_COUNT, ring, end, end + 1):
+    count = q[quiet.Q_COUNT : quiet.Q_COUNT + bt.C_LEN]
+    while end < len(samples) and quiet._battery(count, q, ring, end, end + 1):
         end += 1
-    return q[quiet.Q_COUNT : quiet.Q_COUNT + bt.C_LEN], end
+    return count, end
 
 
 @pytest.mark.parametrize("limits, verdict", [({}, bt.NOT_LOW),
