@@ -136,11 +136,9 @@ def hold_commit(cmd, h: np.ndarray, plan: tuple, t_us: int, steps: int) -> None:
     leave it); plan: what hold_plan gave with h."""
     s, cycle = plan
     v = h.tolist()
-    if v[H_KIND] == IDLE:
-        cmd.restore_hold_state(s._replace(t_us=t_us))
-        return
-    cmd.health.held()  # VehicleHealth.step with the fence off, nothing found
-    if v[H_KIND] == LEVEL:
+    if v[H_KIND] != IDLE:
+        cmd.health.held()  # VehicleHealth.step with the fence off, nothing found
+    if v[H_KIND] in (IDLE, LEVEL):  # the step keeps only the time (LEVEL: its set-point went to the controller)
         cmd.restore_hold_state(s._replace(t_us=t_us))
         return
     lead = Lead(tuple(v[H_DELTA : H_DELTA + 3]), tuple(v[H_INT : H_INT + 3]))
