@@ -194,6 +194,12 @@ def ground_effect(p, height):
 def covered_ground_effect(p, cover, plate_height, floor_height):
     """Thrust ratio with the share `cover` of the disc over a plate `plate_height` below the hub and
     the rest over the floor `floor_height` below it (heights <= 0: no surface)."""
+    # a share of 0 or 1 gives the other surface's term exactly 0 (each ratio is finite): not
+    # computed, two divisions a rotor fewer in each of the tick's two hold_inputs
+    if cover == 0.0:
+        return ground_effect(p, floor_height)
+    if cover == 1.0:
+        return ground_effect(p, plate_height)
     return cover * ground_effect(p, plate_height) + (1.0 - cover) * ground_effect(p, floor_height)
 
 

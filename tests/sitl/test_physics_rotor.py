@@ -214,6 +214,18 @@ def test_covered_ground_effect_between_the_free_and_the_full_disc_value():
     assert ground_effect(p, 0.1 * r) == pytest.approx(4 / 3, rel=1e-12)  # clamp at z = R / 2
 
 
+def test_a_disc_wholly_over_one_surface_takes_that_surface_s_ratio_exactly():
+    # covered_ground_effect skips the term of weight 0 (the compiled tick's hold_inputs, twice a
+    # tick): the result must be the other surface's ratio bit for bit, and continuous with the blend
+    p = load_vehicle("seesaw").params
+    plate, floor = 0.11, 0.3
+    assert covered_ground_effect(p, 0.0, plate, floor) == ground_effect(p, floor)
+    assert covered_ground_effect(p, 1.0, plate, floor) == ground_effect(p, plate)
+    assert ground_effect(p, plate) > ground_effect(p, floor) > 1.0  # the two ratios differ: a swap shows
+    assert covered_ground_effect(p, 1e-9, plate, floor) == pytest.approx(ground_effect(p, floor), rel=1e-8)
+    assert covered_ground_effect(p, 1.0 - 1e-9, plate, floor) == pytest.approx(ground_effect(p, plate), rel=1e-8)
+
+
 @pytest.mark.parametrize("edgewise", [3.0, 9.0])
 def test_edgewise_air_gives_glauert_translational_lift(edgewise):
     plant = rotor_at(W, STEADY)
