@@ -7,6 +7,16 @@ pointer is NULL is skipped by numba's NRT_incref/NRT_decref (their null check), 
 its arrays as such views and the tick pays none of those atomics. The view keeps the array's
 `parent` (the numpy object), so boxing it back to Python gives that numpy array itself.
 
+The tick's callees that take arrays only (no allocation, no array returned or kept: the fan, plate,
+wind and noise-row functions, the samplers and their clock helpers, hold_inputs, plant_outputs,
+ground contact, the fluctuation) are compiled with numba's `_nrt=False`: no NRT_incref/NRT_decref
+call is emitted for their arguments and views at all, where a NULL meminfo still cost a call and a
+spill of the floating-point registers around it (~10 % of the world tick). Their arguments are
+borrowed for the call's duration, which is safe for any caller's arrays. `plant_tick` and
+`midpoint_step` keep NRT: compiled without it, LLVM shapes the derivative's loops differently and
+the fast-math licence (sitl/fastmath.py) then rounds differently (docs/architecture.md "Keeping the
+compiled path cheap").
+
 Ownership stays with Python: World keeps the numpy arrays (World.kernel_arrays, and the kernel's
 proxy holds them too), which outlive every compiled call that reads the kernel. With
 NUMBA_DISABLE_JIT the function is the identity.

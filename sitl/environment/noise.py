@@ -19,7 +19,7 @@ from numba import njit
 CURSOR = 0  # state[CURSOR]: rows consumed since the last refill (a float64 holding an integer)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def take_row(state, noise):
     """Index of the next unused noise row; advances the cursor in `state` (in place).
 

@@ -71,7 +71,7 @@ def plant_tick(x, throttle, p, g, a, b, work, vrs_noise, row):
     plant_outputs(x, throttle, p, g, a, b, p[P_DT])
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def plant_outputs(x, throttle, p, g, a, b, dt):
     """Write the tick outputs of state x into aux and bus: the accelerations as finite differences
     over the tick `dt` (s), or none if dt is 0 (a float, not a bool flag: a literal True from

@@ -272,7 +272,7 @@ def hub_moment(p, t, omega, v_inplane):
     return hub_moment_ratio(p, mu) * t * p[P_RADIUS]
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def fluctuation_step(p, omega, a, i, normal, dt):
     """Advance rotor i's unit-variance band-pass fluctuation by dt (aux A_FL_V, A_FL_X -> A_FLUCT).
 

@@ -39,7 +39,7 @@ def check_rate(file: str, key: str, rate_hz: float) -> float:
     return rate_hz
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def due_stamp(state, rate_hz, t_us):
     """Stamp (us) of the next sample if it is due at tick `t_us`, else -1; advances the clock.
 
@@ -80,7 +80,7 @@ def start_clock(state, rate_hz, t_us, tick_us):
     state[H_NEXT] = (k * m) // rate
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def ring_row(state, count_index, ring):
     """Row of `ring` to write the next sample into; advances the write count in `state`."""
     n = int(state[count_index])
@@ -88,7 +88,7 @@ def ring_row(state, count_index, ring):
     return n % ring.shape[0]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def stamp_row(state, ring, stamp, latency_us):
     """Claim the next ring row for a sample taken at `stamp` and visible `latency_us` later; its index."""
     r = ring_row(state, H_COUNT, ring)
@@ -97,7 +97,7 @@ def stamp_row(state, ring, stamp, latency_us):
     return r
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def open_sample(state, rate_hz, latency_us, noise, ring, t_us):
     """If a sample is due at tick `t_us`: its noise row and its stamped ring row; else (-1, -1)."""
     stamp = due_stamp(state, rate_hz, t_us)

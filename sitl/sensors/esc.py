@@ -87,7 +87,7 @@ def encoded_speed(params, omega):
     return 2.0 * math.pi * 1e6 / (base * scale * pairs)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def esc_sample(state, params, noise, ring, t_us, x, a, thr, vbus, n):
     """If a reply is due at `t_us`, write each rotor's (speed, current, voltage) as read to the ring."""
     row, r = open_sample(state, params[P_RATE], params[P_LATENCY_US], noise, ring, t_us)

@@ -74,7 +74,7 @@ def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def imu_sample(state, params, noise, ring, t_us, q, rates, specific_force):
     """If an IMU sample is due at `t_us`, write it to the ring and return True.
 

@@ -51,7 +51,7 @@ def load_mocap_params(name: str = "mocap", overrides: dict | None = None) -> np.
     return p
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def mocap_sample(state, params, noise, ring, t_us, position, q):
     """If a frame is due at `t_us`, expose it; write it to the ring unless dropped. True if written.
 

@@ -56,7 +56,7 @@ def _quantise(v, lsb, lo, hi):
     return min(max(math.floor(v / lsb + 0.5) * lsb, lo), hi)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def power_sample(state, params, noise, ring, t_us, voltage, current):
     """If a reading is due at `t_us`, write (voltage V, current A) as measured to the ring; True then.
 
