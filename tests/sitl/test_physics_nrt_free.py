@@ -10,6 +10,8 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+import pytest
+from numba.core import config
 
 from sitl.environment import fan, noise, plate, wind
 from sitl.physics import dynamics, plant, rotor
@@ -28,10 +30,12 @@ NRT_FREE = (
 )  # fmt: skip
 
 
+@pytest.mark.skipif(config.DISABLE_JIT, reason="compile options exist only under the JIT")
 def test_the_tick_s_array_only_callees_compile_without_nrt():
     assert [f.py_func.__name__ for f in NRT_FREE if f.targetoptions.get("_nrt") is not False] == []
 
 
+@pytest.mark.skipif(config.DISABLE_JIT, reason="compile options exist only under the JIT")
 def test_the_integrator_keeps_nrt():
     # compiled without it, the midpoint step rounds differently under the fast-math licence: the
     # world traces (test_world_trace.py) would no longer be main's bit for bit
