@@ -9,7 +9,7 @@ its arrays as such views and the tick pays none of those atomics. The view keeps
 
 The tick's callees that take arrays only (no allocation, no array returned or kept: the fan, plate,
 wind and noise-row functions, the samplers and their clock helpers, hold_inputs, plant_outputs,
-ground contact, the fluctuation) are compiled with numba's `_nrt=False`: no NRT_incref/NRT_decref
+ground contact, the fluctuation) are compiled with numba's `_nrt=False` (`NO_NRT`): no NRT_incref/NRT_decref
 call is emitted for their arguments and views at all, where a NULL meminfo still cost a call and a
 spill of the floating-point registers around it (~10 % of the world tick). Their arguments are
 borrowed for the call's duration, which is safe for any caller's arrays. `plant_tick` and
@@ -26,6 +26,10 @@ from __future__ import annotations
 
 from numba import types
 from numba.extending import intrinsic, overload
+
+# numba's own (undocumented, underscored) option, one place to drop it should a numba version stop
+# taking it: `@njit(..., **NO_NRT)` compiles without reference counting (module doc)
+NO_NRT = {"_nrt": False}
 
 
 def borrowed(a):

@@ -51,6 +51,7 @@ import math
 import numpy as np
 from numba import njit
 
+from sitl.borrowed import NO_NRT
 from sitl.config import ConfigError, Spec, load_config
 from sitl.environment.noise import NoiseBlock, take_row
 from sitl.fastmath import FASTMATH
@@ -266,7 +267,7 @@ def _jet_speeds(state, params, level, px, py, pz):
     return jet_speeds(params, level, x, r)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
 def fan_compose(state, u, s, out):
     """Wind vector for mean speed u and rms speed s: along the axis plus the turbulence scaled by s."""
     ua = u + s * state[S_TURB]
@@ -295,7 +296,7 @@ DISC_COS = tuple(DISC_RING * math.cos(j * math.pi / 3.0) for j in range(6))
 DISC_SIN = tuple(DISC_RING * math.sin(j * math.pi / 3.0) for j in range(6))
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
 def fan_disc_shape(state, params, hub, ex, ey, radius):
     """The jet's (mean, rms) speed at full throttle (m/s) averaged over the disc of `radius` (m)
     centred at `hub` (NED) spanned by the unit vectors `ex`, `ey` (NED). Both at throttle fraction
@@ -327,7 +328,7 @@ def fan_disc_wind(state, params, hub, ex, ey, radius, out):
     fan_compose(state, state[S_LEVEL] * u, state[S_LEVEL] * s, out)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
 def fan_set_deflection(state, params, hub, wake, induced, radius):
     """Bend the jet at the disc centred at `hub` (NED) whose far wake leaves along the unit vector
     `wake` (NED) at 2 `induced` (m/s): slope phi 2 v_i / U perpendicular to the axis (module doc)."""
@@ -372,7 +373,7 @@ def fan_schedule_duration_us(params):
     return (2 * n_up - 1) * step_us + np.int64(params[P_HOLD_US]) + np.int64(params[P_SETTLE_US])
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
 def fan_step(state, params, noise, t_us, dt):
     """Advance the fan by one tick of `dt` s ending at `t_us` (in place): schedule, spin-up, turbulence.
 

@@ -16,10 +16,12 @@ import math
 import numpy as np
 from numba import njit
 
+from sitl.borrowed import NO_NRT
+
 CURSOR = 0  # state[CURSOR]: rows consumed since the last refill (a float64 holding an integer)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def take_row(state, noise):
     """Index of the next unused noise row; advances the cursor in `state` (in place).
 

@@ -25,6 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
+from sitl.borrowed import NO_NRT
 from sitl.config import ConfigError, Spec, load_config
 
 SCHEMA = {
@@ -89,19 +90,19 @@ def plate_lead_offset(params, elapsed_us):
     return s0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def plate_moving(state):
     """True while a plate sequence runs (plate_step has work)."""
     return state[S_T0] >= 0.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def plate_placed(state):
     """True once the plate is placed under a rotor (plate_cover can be non-zero)."""
     return math.isfinite(state[S_INNER])
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def plate_step(state, params, t_us):
     """Move the plate to its position at `t_us` (in place). After its last repetition the plate
     stays out (start_offset) and the sequence stops."""
@@ -134,7 +135,7 @@ def _strip_share(c, lo, hi, radius):
     return max(0.0, _inside_share(c - lo, radius) + _inside_share(hi - c, radius) - 1.0)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def plate_cover(state, params, point, radius):
     """Share 0..1 of a horizontal disc (centre `point` NED, `radius` m) over the plate, 0 if the
     disc is below the plate top."""

@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 from scipy.linalg import cholesky, expm, solve_discrete_lyapunov
 
+from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.environment.noise import NoiseBlock, take_row
 
@@ -112,7 +113,7 @@ def _filter2(state, i, coef, j, z1, z2):
     state[i + 1] = coef[j + 2] * x1 + coef[j + 3] * x2 + coef[j + F_L + 1] * z1 + coef[j + F_L + 2] * z2
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def wind_step(state, coef, noise):
     """Advance the gust filters by one step of the dt the coefficients were made for (in place),
     consuming one noise row (5 normals)."""
@@ -122,7 +123,7 @@ def wind_step(state, coef, noise):
     _filter2(state, S_W, coef, C_W, noise[row, 3], noise[row, 4])
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def wind_gusty(coef):
     """True while the gusts have a non-zero RMS. In calm turbulence the World does not step the gust
     filters (their output is 0 either way): their noise is not drawn, and the held state is still a
@@ -130,7 +131,7 @@ def wind_gusty(coef):
     return coef[C_U + 2] > 0.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def wind_velocity(state, coef, out):
     """Air velocity (m/s, NED): steady wind plus the current gusts, written into `out` (3)."""
     gu = coef[C_U + 2] * state[S_U]

@@ -24,6 +24,7 @@ import math
 
 from numba import njit
 
+from sitl.borrowed import NO_NRT
 from sitl.fastmath import FASTMATH
 from sitl.physics.layout import (
     A_AIR,
@@ -110,7 +111,7 @@ def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
     return t, fx, fy, fz, mx, my, mz, climb, xd, q
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
 def hold_inputs(x, p, g, a):
     """Per-rotor inputs held over a tick, from state x: disc air velocity in body axes, ground effect."""
     for i in range(g.shape[0]):
@@ -223,13 +224,13 @@ def midpoint_step(x, throttle, p, g, a, work):
         x[X_OMEGA + i] = max(x[X_OMEGA + i], 0.0)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
 def at_the_ground(x, p):
     """True when the free body's CoG is at or below its landed height (ground_contact has work)."""
     return p[P_RIG] <= 0.0 and x[X_POS + 2] >= -p[P_CONTACT_H]
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
 def ground_contact(x, p, a, n):
     """Constraint contact with the ground plane z = 0 (free body only); returns True when resting."""
     if not at_the_ground(x, p):

@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
+from sitl.borrowed import NO_NRT
 from sitl.environment.noise import NoiseBlock, take_row
 
 from sitl.fastmath import FASTMATH
@@ -71,7 +72,7 @@ def plant_tick(x, throttle, p, g, a, b, work, vrs_noise, row):
     plant_outputs(x, throttle, p, g, a, b, p[P_DT])
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
 def plant_outputs(x, throttle, p, g, a, b, dt):
     """Write the tick outputs of state x into aux and bus: the accelerations as finite differences
     over the tick `dt` (s), or none if dt is 0 (a float, not a bool flag: a literal True from

@@ -55,6 +55,7 @@ import numpy as np
 from numba import njit
 from scipy.interpolate import PchipInterpolator
 
+from sitl.borrowed import NO_NRT
 from sitl.fastmath import FASTMATH
 from sitl.physics.layout import (
     P_FL_W0,
@@ -272,7 +273,7 @@ def hub_moment(p, t, omega, v_inplane):
     return hub_moment_ratio(p, mu) * t * p[P_RADIUS]
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
 def fluctuation_step(p, omega, a, i, normal, dt):
     """Advance rotor i's unit-variance band-pass fluctuation by dt (aux A_FL_V, A_FL_X -> A_FLUCT).
 

@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
+from sitl.borrowed import NO_NRT
 from sitl.config import ConfigError
 from sitl.environment.noise import NoiseBlock, take_row
 
@@ -39,7 +40,7 @@ def check_rate(file: str, key: str, rate_hz: float) -> float:
     return rate_hz
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def due_stamp(state, rate_hz, t_us):
     """Stamp (us) of the next sample if it is due at tick `t_us`, else -1; advances the clock.
 
@@ -80,7 +81,7 @@ def start_clock(state, rate_hz, t_us, tick_us):
     state[H_NEXT] = (k * m) // rate
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def ring_row(state, count_index, ring):
     """Row of `ring` to write the next sample into; advances the write count in `state`."""
     n = int(state[count_index])
@@ -88,7 +89,7 @@ def ring_row(state, count_index, ring):
     return n % ring.shape[0]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def stamp_row(state, ring, stamp, latency_us):
     """Claim the next ring row for a sample taken at `stamp` and visible `latency_us` later; its index."""
     r = ring_row(state, H_COUNT, ring)
@@ -97,7 +98,7 @@ def stamp_row(state, ring, stamp, latency_us):
     return r
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def open_sample(state, rate_hz, latency_us, noise, ring, t_us):
     """If a sample is due at tick `t_us`: its noise row and its stamped ring row; else (-1, -1)."""
     stamp = due_stamp(state, rate_hz, t_us)

@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from flightstack.types import EscSample
+from sitl.borrowed import NO_NRT
 from sitl.config import ConfigError, Spec, load_config
 from sitl.physics import layout as L
 from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
@@ -87,7 +88,7 @@ def encoded_speed(params, omega):
     return 2.0 * math.pi * 1e6 / (base * scale * pairs)
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def esc_sample(state, params, noise, ring, t_us, x, a, thr, vbus, n):
     """If a reply is due at `t_us`, write each rotor's (speed, current, voltage) as read to the ring."""
     row, r = open_sample(state, params[P_RATE], params[P_LATENCY_US], noise, ring, t_us)

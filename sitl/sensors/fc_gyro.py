@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from flightstack.types import GyroSample
+from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
 
@@ -50,7 +51,7 @@ def load_fc_gyro_params(name: str = "fc_gyro", overrides: dict | None = None) ->
     return p
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", **NO_NRT)
 def fc_gyro_sample(state, params, noise, ring, t_us, wp, wq, wr):
     """If a sample is due at `t_us`, write the measured rates (rad/s FRD) to the ring; True then."""
     row, r = open_sample(state, params[P_RATE], params[P_LATENCY_US], noise, ring, t_us)

@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from flightstack.types import ImuSample
+from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
 
@@ -74,7 +75,7 @@ def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_NRT)
 def imu_sample(state, params, noise, ring, t_us, q, rates, specific_force):
     """If an IMU sample is due at `t_us`, write it to the ring and return True.
 

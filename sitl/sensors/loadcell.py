@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from flightstack.types import LoadCellSample
+from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.fastmath import FASTMATH
 from sitl.sensors.clock import N_HEADER, STAMP, SampledSensor, check_rate, open_sample
@@ -103,7 +104,7 @@ def load_loadcell_params(cell: str = "loadcell_column", adc: str = "nau7802", ov
     return p
 
 
-@njit(cache=True, fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, fastmath=FASTMATH, **NO_NRT)
 def loadcell_update(state, params, rotor, thrust, f_axial, omega, dt):
     """Advance cell `rotor`'s analog side over one tick of `dt` s (in place).
 
@@ -138,7 +139,7 @@ def _through_filter(tau, w, amplitude, angle):
     return amplitude / math.sqrt(1.0 + wt * wt) * math.sin(angle - math.atan(wt))
 
 
-@njit(cache=True, fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, fastmath=FASTMATH, **NO_NRT)
 def loadcell_convert(state, params, noise, ring, t_us, out):
     """If a conversion is due at `t_us`, read every cell into `out` (N, tared) and the ring; True then.
 

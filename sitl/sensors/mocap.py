@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from flightstack.types import MocapSample
+from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.environment.noise import normal_to_uniform, take_row
 from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, due_stamp, stamp_row
@@ -51,7 +52,7 @@ def load_mocap_params(name: str = "mocap", overrides: dict | None = None) -> np.
     return p
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_NRT)
 def mocap_sample(state, params, noise, ring, t_us, position, q):
     """If a frame is due at `t_us`, expose it; write it to the ring unless dropped. True if written.
 

@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from flightstack.types import PowerSample
+from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
 
@@ -56,7 +57,7 @@ def _quantise(v, lsb, lo, hi):
     return min(max(math.floor(v / lsb + 0.5) * lsb, lo), hi)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_NRT)
 def power_sample(state, params, noise, ring, t_us, voltage, current):
     """If a reading is due at `t_us`, write (voltage V, current A) as measured to the ring; True then.
 
