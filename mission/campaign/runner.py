@@ -11,7 +11,6 @@ import contextlib
 import multiprocessing
 import os
 import signal
-import socket
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Callable, Iterator
@@ -31,9 +30,6 @@ def tasks_of(sweep: Sweep) -> list[Task]:
 def fly_task(task: Task) -> list[dict]:
     """The task's table rows: the trial flown at its point and seed, every controller sharing the seed."""
     return rows(task, point.fly(task.trial, task.controllers, task.seed, task.runs, dict(task.settings)))
-
-
-REACH_TIMEOUT_S = 5.0
 
 
 class RunFailed(RuntimeError):
@@ -98,59 +94,30 @@ def _local(todo: list[Task], workers: int, pool: ProcessPoolExecutor | None = No
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _reachable(address: str) -> None:
-    """A HOST:PORT that accepts no connection is refused at once (ray.init would wait minutes for it)."""
-    host, sep, port = address.rpartition(":")
-    if address == "auto" or not sep or not port.isdigit():
-        return  # "auto", or a ray:// or other form Ray resolves itself
-    try:
-        socket.create_connection((host, int(port)), timeout=REACH_TIMEOUT_S).close()
-    except OSError as e:
-        raise RunFailed(f"no Ray cluster at {address}: {e.strerror or e}") from None
+def start_ray(workers: int, address: str):
+    """The Ray cluster joined and its `workers` actors started and warming up (`_warm`), in a thread,
+    while the parent goes on (the spec's checks, the store), as start_local's workers do."""
+    from mission.campaign.ray_workers import Cluster
 
-
-def _ray(todo: list[Task], workers: int, address: str) -> Iterator[tuple[Task, list[dict] | BaseException]]:
-    try:
-        import ray
-    except ImportError:
-        raise RunFailed("--ray needs Ray: pip install 'flightstack[cluster]'") from None
-    _reachable(address)
-    try:
-        ray.init(address=address, log_to_driver=False)
-    except Exception as e:  # noqa: BLE001 - Ray raises ConnectionError, AuthenticationError, RuntimeError...
-        raise RunFailed(f"cannot join the Ray cluster at {address}: {type(e).__name__}: {e}") from None
-    try:
-        remote = ray.remote(num_cpus=1, max_retries=0)(fly_task)
-        queue = list(todo)
-        inflight: dict = {}
-        try:
-            while queue or inflight:
-                while queue and len(inflight) < workers:  # at most `workers` at once, as locally
-                    t = queue.pop(0)
-                    inflight[remote.remote(t)] = t
-                ready, _ = ray.wait(list(inflight), num_returns=1)
-                t = inflight.pop(ready[0])
-                try:
-                    yield t, ray.get(ready[0])
-                except ray.exceptions.RayTaskError as e:
-                    yield t, e.as_instanceof_cause()
-        finally:
-            for ref in inflight:
-                ray.cancel(ref, force=True)
-    finally:
-        ray.shutdown()
+    return Cluster(workers, address)
 
 
 def run(tasks: list[Task], store: Store, workers: int, ray_address: str | None = None, progress: bool = True,
         on_error: Callable[[Task, BaseException], None] = lambda t, e: None,
-        pool: ProcessPoolExecutor | None = None) -> int:
+        pool: ProcessPoolExecutor | None = None, cluster=None) -> int:
     """Fly every task not yet recorded; the number that failed (each reported through on_error).
-    `pool`: local workers already started (start_local), used and shut down here."""
+    `pool`, `cluster`: local or Ray workers already started (start_local, start_ray), used and
+    stopped here."""
     store.clean()
     done = store.done()
     todo = [t for t in tasks if t.key not in done]
     per_task = len(tasks[0].controllers) if tasks else 0
-    results = _ray(todo, workers, ray_address) if ray_address else _local(todo, workers, pool)
+    if ray_address:
+        from mission.campaign import ray_workers
+
+        results = ray_workers.fly(todo, cluster or start_ray(workers, ray_address))
+    else:
+        results = _local(todo, workers, pool)
     failed = 0
     code = version.sources_hash()
     t0 = time.monotonic()

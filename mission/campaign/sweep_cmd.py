@@ -44,16 +44,20 @@ def run(args) -> int:
         print("error: --allow-code-change goes with --resume", file=sys.stderr)
         return 2
     precompile.ensure(progress=not args.quiet, quiet=True)  # quiet: its runs fly in-process; first: the spec's checks build worlds, which compiles them alone
-    # the local workers start now: their start-up overlaps the spec's checks; stopped if nothing flies
+    # the workers start now (local processes, or the Ray cluster joined and its actors): their start-up
+    # overlaps the spec's checks; stopped if nothing flies
     pool = runner.start_local(args.workers) if args.ray is None else None
+    cluster = runner.start_ray(args.workers, args.ray) if args.ray is not None else None
     try:
-        return _sweep(args, pool)
-    finally:
+        return _sweep(args, pool, cluster)
+    finally:  # after a sweep, its workers are gone already
         if pool is not None:
-            runner.stop_local(pool)  # after a sweep, its workers are gone already
+            runner.stop_local(pool)
+        if cluster is not None:
+            cluster.stop()
 
 
-def _sweep(args, pool) -> int:
+def _sweep(args, pool, cluster) -> int:
     from mission.campaign import report, runner, spec, version
     from mission.campaign.table import Store
 
@@ -88,7 +92,7 @@ def _sweep(args, pool) -> int:
     # Python then leaves it ignored, and the stop the sweep promises would never come
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        failed = runner.run(tasks, store, args.workers, args.ray, not args.quiet, on_error, pool)
+        failed = runner.run(tasks, store, args.workers, args.ray, not args.quiet, on_error, pool, cluster)
     except runner.RunFailed as e:  # no Ray, no cluster: a failure at run time, nothing flown
         print(f"error: {e}", file=sys.stderr)
         return 1

@@ -1,0 +1,144 @@
+"""A sweep's Ray workers: the cluster joined in a thread started before the spec's checks, and one
+actor per worker, warmed up in its constructor (runner._warm: the task function's imports, the numba
+cache, a first flight), so that the warm process is the one that flies: a task is a method call on an
+idle actor. The local workers warm up so too (runner.start_local); plain Ray tasks could not, as Ray
+picks the worker process of each task.
+"""
+
+from __future__ import annotations
+
+import logging
+import socket
+import threading
+from typing import Iterator
+
+from mission.campaign.runner import RunFailed, _warm, fly_task
+from mission.campaign.table import Task
+
+REACH_TIMEOUT_S = 5.0
+
+
+class _Worker:
+    """One worker process of the sweep, warm once constructed."""
+
+    def __init__(self) -> None:
+        _warm()
+
+    def ready(self) -> None:
+        """Resolves once the constructor (the warm-up) is done: Ray runs an actor's calls in order."""
+
+    def fly(self, task: Task) -> list[dict]:
+        return fly_task(task)
+
+
+def _reachable(address: str) -> None:
+    """A HOST:PORT that accepts no connection is refused at once (ray.init would wait minutes for it)."""
+    host, sep, port = address.rpartition(":")
+    if address == "auto" or not sep or not port.isdigit():
+        return  # "auto", or a ray:// or other form Ray resolves itself
+    try:
+        socket.create_connection((host, int(port)), timeout=REACH_TIMEOUT_S).close()
+    except OSError as e:
+        raise RunFailed(f"no Ray cluster at {address}: {e.strerror or e}") from None
+
+
+class _NoSigtermNote(logging.Filter):
+    """ray.init sets its own SIGTERM handler (sys.exit) only from the main thread, and warns from any
+    other: here that is wanted, the sweep's own handler (an interrupt, recorded runs kept) stays."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "SIGTERM handler is not set" not in record.getMessage()
+
+
+class Cluster:
+    """The connection to the cluster at `address` and `workers` warm actors, made in a thread started
+    here, so that joining (import ray ~0.6 s, ray.init ~1.5 s on this 2-core machine) and the actors'
+    start-up and warm-up overlap the caller's own work; `fly` waits for it."""
+
+    def __init__(self, workers: int, address: str) -> None:
+        self.workers, self.address = workers, address
+        self._error: BaseException | None = None
+        self._ray = None
+        self._actor_class = None
+        self.actors: list = []
+        self.warming: dict = {}  # the `ready` call of each actor not yet warm -> the actor
+        self._thread = threading.Thread(target=self._connect, name="ray-join", daemon=True)
+        self._thread.start()
+
+    def _connect(self) -> None:
+        try:
+            try:
+                import ray
+            except ImportError:
+                raise RunFailed("--ray needs Ray: pip install 'flightstack[cluster]'") from None
+            _reachable(self.address)
+            quiet = _NoSigtermNote()
+            logging.getLogger("ray._private.worker").addFilter(quiet)
+            try:
+                ray.init(address=self.address, log_to_driver=False)
+            except Exception as e:  # noqa: BLE001 - Ray raises ConnectionError, AuthenticationError, RuntimeError...
+                raise RunFailed(f"cannot join the Ray cluster at {self.address}: {type(e).__name__}: {e}") from None
+            finally:
+                logging.getLogger("ray._private.worker").removeFilter(quiet)
+            self._ray = ray
+            self._actor_class = ray.remote(num_cpus=1)(_Worker)  # no restarts: a dead one is replaced (fly)
+            for _ in range(self.workers):
+                self.add_worker()
+        except BaseException as e:  # noqa: BLE001 - handed to the caller's thread (joined)
+            self._error = e
+
+    def add_worker(self) -> None:
+        actor = self._actor_class.remote()
+        self.actors.append(actor)
+        self.warming[actor.ready.remote()] = actor
+
+    def joined(self):
+        """The ray module once connected, the actors on their way; RunFailed if that failed."""
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._ray
+
+    def stop(self) -> None:
+        """Stop the actors (a run in flight with them) and leave the cluster."""
+        self._thread.join()
+        if self._ray is not None:
+            for actor in self.actors:  # now, with any run in flight (leaving the job would, later)
+                self._ray.kill(actor)
+            self._ray.shutdown()
+            self._ray = None
+
+
+def fly(todo: list[Task], cluster: Cluster) -> Iterator[tuple[Task, list[dict] | BaseException]]:
+    """Each task as it finishes, with its rows or its error, flown on the cluster's warm actors, at
+    most one at a time on each; then the cluster is stopped (also when the caller stops early)."""
+    try:
+        ray = cluster.joined()
+        queue, idle, inflight = list(todo), [], {}  # inflight: call -> (task, actor)
+        while queue or inflight:
+            while queue and idle:
+                actor = idle.pop()
+                t = queue.pop(0)
+                inflight[actor.fly.remote(t)] = (t, actor)
+            done = ray.wait([*inflight, *cluster.warming], num_returns=1)[0][0]
+            if done in cluster.warming:
+                actor = cluster.warming.pop(done)
+                try:
+                    ray.get(done)
+                except ray.exceptions.RayError as e:
+                    raise RunFailed(f"a Ray worker failed to start: {e}") from None
+                idle.append(actor)
+                continue
+            t, actor = inflight.pop(done)
+            try:
+                result = ray.get(done)
+            except ray.exceptions.RayTaskError as e:  # the task raised: its worker carries on
+                result = e.as_instanceof_cause()
+            except ray.exceptions.RayActorError as e:  # the worker process died: a new one takes its place
+                result, actor = e, None
+                cluster.add_worker()
+            if actor is not None:
+                idle.append(actor)
+            yield t, result
+    finally:
+        cluster.stop()
