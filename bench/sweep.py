@@ -7,18 +7,22 @@ through a Ray cluster of one on this machine (started and stopped here).
 A run is one controller's flight at one point and seed (a row of the table). The time is the whole
 command's wall time, start-up, table and report included, so it is what a user waits (with --ray
 the head's own start, `ray start`, is printed apart: a user with a cluster running does not wait it). On a shared
-machine the wall time says more about the neighbours than about the sweep: with local processes
-the CPU time of the sweep and its workers is printed as well, per run and as the runs a minute two
-free cores would make.
+machine the wall time says more about the neighbours than about the sweep: the CPU time of the sweep
+and its workers is printed as well, per run and as the runs a minute two free cores would make. With
+Ray that is the sweep's own (the driver) and the cluster's processes' (raylet, GCS, workers...) while
+the sweep runs, read from /proc five times a second (its workers are no children of this process
+and leave with the sweep's job).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -32,7 +36,7 @@ seeds = {seeds}
 WORKERS = 2
 
 
-def sweep(seeds: int, ray_address: str | None) -> tuple[int, float]:
+def sweep(seeds: int, ray_address: str | None, cluster: ClusterCpu | None = None) -> tuple[int, float]:
     """(runs, wall seconds)."""
     with tempfile.TemporaryDirectory() as d:
         spec = Path(d) / "bench.toml"
@@ -41,7 +45,11 @@ def sweep(seeds: int, ray_address: str | None) -> tuple[int, float]:
         if ray_address:
             cmd += ["--ray", ray_address]
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True)
+        proc = subprocess.Popen(cmd)
+        if cluster is not None:
+            cluster.skip = proc.pid
+        if proc.wait():
+            raise subprocess.CalledProcessError(proc.returncode, cmd)
         wall = time.perf_counter() - t0
         import pandas as pd
 
@@ -51,6 +59,56 @@ def sweep(seeds: int, ray_address: str | None) -> tuple[int, float]:
 def _children_cpu() -> float:
     r = resource.getrusage(resource.RUSAGE_CHILDREN)
     return r.ru_utime + r.ru_stime
+
+
+class ClusterCpu(threading.Thread):
+    """CPU seconds the processes this one started, but not the sweep's command, use from now to stop():
+    the Ray cluster's (raylet, GCS, workers; its workers rename themselves, `ray::_Worker.fly`),
+    each one's last reading less its first (0 for one started meanwhile), sampled every PERIOD_S."""
+
+    PERIOD_S = 0.2
+
+    def __init__(self) -> None:
+        super().__init__(daemon=True)
+        self.first: dict[int, float] = {}
+        self.last: dict[int, float] = {}
+        self.parent: dict[int, int] = {}
+        self.skip: int | None = None  # the sweep's command: its CPU is counted as a child's
+        self._done = threading.Event()
+        self._sample(self.first)
+        self.start()
+
+    def _sample(self, into: dict) -> None:
+        tick = os.sysconf("SC_CLK_TCK")
+        stats = {}
+        for d in Path("/proc").iterdir():
+            if d.name.isdigit():
+                try:
+                    stats[int(d.name)] = (d / "stat").read_text().rsplit(")", 1)[1].split()
+                except OSError:
+                    pass  # gone meanwhile
+        self.parent.update({pid: int(f[1]) for pid, f in stats.items()})
+        for pid, f in stats.items():
+            if self._under(pid, os.getpid()):
+                into[pid] = (int(f[11]) + int(f[12])) / tick  # utime + stime
+
+    def _under(self, pid: int, root: int) -> bool:
+        while pid > 1:
+            pid = self.parent.get(pid, 0)
+            if pid == root:
+                return True
+        return False
+
+    def run(self) -> None:
+        while not self._done.wait(self.PERIOD_S):
+            self._sample(self.last)
+
+    def stop(self) -> float:
+        self._done.set()
+        self.join()
+        self._sample(self.last)
+        mine = [pid for pid in self.last if pid != self.skip and not (self.skip and self._under(pid, self.skip))]
+        return sum(self.last[pid] - self.first.get(pid, 0.0) for pid in mine)
 
 
 def main() -> None:
@@ -65,8 +123,10 @@ def main() -> None:
         t0 = time.perf_counter()
         with local_ray.head(num_cpus=WORKERS) as address:
             head_s = time.perf_counter() - t0
-            runs, wall = sweep(args.seeds, address)
-        cpu = None  # Ray's workers are no children of this process, and leave with the sweep's job
+            cluster = ClusterCpu()
+            cpu0 = _children_cpu()
+            runs, wall = sweep(args.seeds, address, cluster)
+            cpu = _children_cpu() - cpu0 + cluster.stop()
     else:
         cpu0 = _children_cpu()
         runs, wall = sweep(args.seeds, None)
@@ -75,8 +135,7 @@ def main() -> None:
     print(f"hover-over-fan sweep, {WORKERS} workers, {where}: {runs} runs in {wall:.1f} s")
     if head_s is not None:  # a cluster already running skips this; its workers (reused for every task) start with the sweep
         print(f"the Ray head's start: {head_s:.1f} s; with it {runs / (wall + head_s) * 60:.2f} runs/min")
-    if cpu is not None:
-        print(f"CPU {cpu:.1f} s, {cpu / runs:.2f} s per run: {runs / cpu * 60 * WORKERS:.0f} runs/min on {WORKERS} free cores")
+    print(f"CPU {cpu:.1f} s, {cpu / runs:.2f} s per run: {runs / cpu * 60 * WORKERS:.0f} runs/min on {WORKERS} free cores")
     print(f"runs_per_min={runs / wall * 60:.2f}")
 
 

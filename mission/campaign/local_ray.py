@@ -29,12 +29,14 @@ def _free_port() -> int:
 
 
 def pids_under(folder: str) -> list[int]:
-    """Processes whose command line names the cluster's temp folder (its GCS, raylet, workers...)."""
+    """Processes whose command line names the cluster's temp folder (its GCS, raylet...) or whose
+    environment does (its workers, which rename themselves `ray::<task>`, and any driver started
+    from this process), this one not included."""
     pids = []
     for d in Path("/proc").iterdir():
         if d.name.isdigit() and int(d.name) != os.getpid():
             try:
-                if folder in (d / "cmdline").read_bytes().decode(errors="replace"):
+                if any(folder in (d / f).read_bytes().decode(errors="replace") for f in ("cmdline", "environ")):
                     pids.append(int(d.name))
             except OSError:
                 pass

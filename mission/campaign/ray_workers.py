@@ -1,7 +1,7 @@
 """A sweep's Ray workers: the cluster joined in a thread started before the spec's checks, and one
-actor per worker, warmed up in its constructor (runner._warm: the task function's imports, the numba
-cache, a first flight), so that the warm process is the one that flies: a task is a method call on an
-idle actor. The local workers warm up so too (runner.start_local); plain Ray tasks could not, as Ray
+actor per worker that warms up (runner._warm: the task function's imports, the numba cache, a first
+flight) as its first call, so that the warm process is the one that flies: a task is a method call on
+an actor. The local workers warm up so too (runner.start_local); plain Ray tasks could not, as Ray
 picks the worker process of each task.
 """
 
@@ -19,13 +19,12 @@ REACH_TIMEOUT_S = 5.0
 
 
 class _Worker:
-    """One worker process of the sweep, warm once constructed."""
+    """One worker process of the sweep. Its constructor does nothing: Ray reports an actor created
+    through the cluster's control store (~1 s here under load), a call's result straight back, so the
+    warm-up is a call, queued behind the construction."""
 
-    def __init__(self) -> None:
+    def warm(self) -> None:
         _warm()
-
-    def ready(self) -> None:
-        """Resolves once the constructor (the warm-up) is done: Ray runs an actor's calls in order."""
 
     def fly(self, task: Task) -> list[dict]:
         return fly_task(task)
@@ -51,17 +50,17 @@ class _NoSigtermNote(logging.Filter):
 
 
 class Cluster:
-    """The connection to the cluster at `address` and `workers` warm actors, made in a thread started
-    here, so that joining (import ray ~0.6 s, ray.init ~1.5 s on this 2-core machine) and the actors'
-    start-up and warm-up overlap the caller's own work; `fly` waits for it."""
+    """The connection to the cluster at `address` and `workers` actors warming up, made in a thread
+    started here, so that joining (import ray ~1 s, ray.init ~2 s on this 2-core machine) and the
+    actors' start-up and warm-up overlap the caller's own work; `joined` waits for the connection."""
 
     def __init__(self, workers: int, address: str) -> None:
         self.workers, self.address = workers, address
+        self.actors: list = []
+        self.warming: dict = {}  # the warm-up call of each actor not yet warm -> the actor
         self._error: BaseException | None = None
         self._ray = None
         self._actor_class = None
-        self.actors: list = []
-        self.warming: dict = {}  # the `ready` call of each actor not yet warm -> the actor
         self._thread = threading.Thread(target=self._connect, name="ray-join", daemon=True)
         self._thread.start()
 
@@ -90,7 +89,7 @@ class Cluster:
     def add_worker(self) -> None:
         actor = self._actor_class.remote()
         self.actors.append(actor)
-        self.warming[actor.ready.remote()] = actor
+        self.warming[actor.warm.remote()] = actor
 
     def joined(self):
         """The ray module once connected, the actors on their way; RunFailed if that failed."""
@@ -100,45 +99,61 @@ class Cluster:
         return self._ray
 
     def stop(self) -> None:
-        """Stop the actors (a run in flight with them) and leave the cluster."""
+        """Stop the actors (with any run in flight) and leave the cluster."""
         self._thread.join()
         if self._ray is not None:
-            for actor in self.actors:  # now, with any run in flight (leaving the job would, later)
+            for actor in self.actors:  # now (leaving the job would, later)
                 self._ray.kill(actor)
             self._ray.shutdown()
             self._ray = None
 
 
 def fly(todo: list[Task], cluster: Cluster) -> Iterator[tuple[Task, list[dict] | BaseException]]:
-    """Each task as it finishes, with its rows or its error, flown on the cluster's warm actors, at
-    most one at a time on each; then the cluster is stopped (also when the caller stops early)."""
+    """Each task as it finishes, with its rows or its error, flown on the cluster's warm actors; then
+    the cluster is stopped (also when the caller stops early). An actor holds up to two calls, the one
+    it flies and the next, so that it never waits for this process between two tasks (~15 ms a task
+    here: the result's way back, the record written and synced, the next call's way out), but only
+    while more tasks are left than actors: the last ones go to whichever actor is free first."""
     try:
         ray = cluster.joined()
-        queue, idle, inflight = list(todo), [], {}  # inflight: call -> (task, actor)
-        while queue or inflight:
-            while queue and idle:
-                actor = idle.pop()
-                t = queue.pop(0)
-                inflight[actor.fly.remote(t)] = (t, actor)
-            done = ray.wait([*inflight, *cluster.warming], num_returns=1)[0][0]
+        queue = list(todo)
+        calls: dict = {}  # an actor's call -> (task, the actor)
+        queued: dict = {}  # a warm actor (by its index in cluster.actors) -> its calls, oldest first
+
+        def start() -> None:
+            for depth in (1, 2):
+                for i, mine in queued.items():
+                    if queue and len(mine) < depth and (depth == 1 or len(queue) > len(queued)):
+                        t = queue.pop(0)
+                        ref = cluster.actors[i].fly.remote(t)
+                        calls[ref] = (t, i)
+                        mine.append(ref)
+
+        while queue or calls:
+            done = ray.wait([*calls, *cluster.warming], num_returns=1)[0][0]
             if done in cluster.warming:
                 actor = cluster.warming.pop(done)
                 try:
                     ray.get(done)
                 except ray.exceptions.RayError as e:
-                    raise RunFailed(f"a Ray worker failed to start: {e}") from None
-                idle.append(actor)
+                    raise RunFailed(f"a Ray worker failed to warm up: {e}") from None
+                queued[cluster.actors.index(actor)] = []
+                start()
                 continue
-            t, actor = inflight.pop(done)
+            t, i = calls.pop(done)
             try:
                 result = ray.get(done)
+                queued[i].remove(done)
             except ray.exceptions.RayTaskError as e:  # the task raised: its worker carries on
                 result = e.as_instanceof_cause()
+                queued[i].remove(done)
             except ray.exceptions.RayActorError as e:  # the worker process died: a new one takes its place
-                result, actor = e, None
+                mine = queued.pop(i)  # its calls, `done` among them: the oldest was flying and failed,
+                task_of = {ref: t if ref == done else calls.pop(ref)[0] for ref in mine}
+                t, result = task_of[mine[0]], e
+                queue[:0] = [task_of[ref] for ref in mine[1:]]  # the ones after it never started: flown again
                 cluster.add_worker()
-            if actor is not None:
-                idle.append(actor)
+            start()  # the next task before this one is recorded (the store syncs each record)
             yield t, result
     finally:
         cluster.stop()

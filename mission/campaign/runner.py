@@ -52,10 +52,11 @@ ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 def _warm() -> None:
     """A worker's start-up before its first task: the task function's imports (this module's), the
-    compiled code loaded from numba's cache, a vehicle's set-up, as the first task would pay them."""
-    from mission.direct_vehicle import warm_up
-
-    warm_up()
+    compiled code loaded from numba's cache and a vehicle's set-up, as the first task would pay them:
+    a run of hover-over-fan flown as a task flies it (the timeline's checks, arming, quiet frames, the
+    analysis; mission.direct_vehicle.warm_up, a disarmed moment, leaves three functions to the first
+    task). Another trial's first task still loads its own few (seesaw-ground-effect: its plate cycle's two)."""
+    point.fly("hover-over-fan", ("thrust",), 1, 1, {})
 
 
 def start_local(workers: int) -> ProcessPoolExecutor:

@@ -1,6 +1,7 @@
 """A tiny real sweep: the see-saw over the moving plate (the shortest disturbance cycle, 9.2 s)
-at two plate heights."""
+at two plate heights; a Ray cluster of one for the tests that fly through Ray."""
 
+import os
 import textwrap
 
 import pytest
@@ -22,3 +23,16 @@ def tiny_spec(tmp_path):
         return p
 
     return make
+
+
+@pytest.fixture(scope="session")
+def ray_cluster():
+    """One head for the session: a driver in this process reads the cluster's auth token once
+    (local_ray.head makes a fresh one per head), so every in-process ray.init must join the same."""
+    pytest.importorskip("ray")
+    from mission.campaign import local_ray
+
+    with local_ray.head(num_cpus=2) as address:
+        folder = os.environ["RAY_AUTH_TOKEN_PATH"].rsplit("/", 1)[0]
+        yield address
+    assert not local_ray.pids_under(folder)  # stopped by its id, nothing left behind

@@ -1,24 +1,14 @@
 """A small sweep through a local Ray cluster (`ray start --head`, a cluster of one) gives the table
 the local processes give, bit for bit, and the report of it."""
 
-import os
 import socket
 
 import pandas as pd
 import pytest
 
 from flightstack.cli import main
-from mission.campaign import local_ray
 
 ray = pytest.importorskip("ray")
-
-
-@pytest.fixture
-def ray_cluster():
-    with local_ray.head(num_cpus=2) as address:
-        folder = os.environ["RAY_AUTH_TOKEN_PATH"].rsplit("/", 1)[0]
-        yield address
-    assert not local_ray.pids_under(folder)  # stopped by its id, nothing left behind
 
 
 def test_ray_sweep_gives_the_local_table_bit_for_bit(tmp_path, tiny_spec, ray_cluster):

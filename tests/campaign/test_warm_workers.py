@@ -1,0 +1,142 @@
+"""A sweep's worker flies its first task warm, locally and on Ray: the numba code a flight runs is
+loaded (or compiled) by the worker's warm-up (runner._warm), in the process that then flies, so the
+first task adds no compiled function to it. On Ray, a task that raises is reported and its worker
+carries on; a worker that dies fails the task it flew, flies again what it had queued, and is
+replaced; an interrupted sweep stops its workers and says how to resume."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from mission.campaign import local_ray, runner, spec
+from mission.campaign.table import Store, Task
+
+SPEC = 'trial = "hover-over-fan"\ncontrollers = ["thrust"]\nseeds = {seeds}\n[axes]\n"fan.jet.test_speed" = [4.5]\n'
+
+
+def _tasks(seeds: int) -> list[Task]:
+    return runner.tasks_of(spec.parse(SPEC.format(seeds=seeds)))
+
+
+def _count_code_loads(holder=None) -> None:
+    """From now on, count the compiled functions this process adds (numba's add_overload: a cache
+    load or a compile) and the tasks it flies, in `holder` (an actor) or this module."""
+    from numba.core.dispatcher import Dispatcher
+
+    from mission.campaign import ray_workers
+
+    into = holder if holder is not None else sys.modules[__name__]
+    into.added, into.flown = [], 0
+    add_overload, fly_task = Dispatcher.add_overload, ray_workers.fly_task
+
+    def counting(self, cres):
+        into.added.append(self.py_func.__qualname__)
+        return add_overload(self, cres)
+
+    def flying(task):
+        into.flown += 1
+        return fly_task(task)
+
+    Dispatcher.add_overload = counting
+    ray_workers.fly_task = flying
+
+
+def _counts(holder=None) -> tuple[list[str], int]:
+    into = holder if holder is not None else sys.modules[__name__]
+    return into.added, into.flown
+
+
+def _fly_counted(task: Task) -> tuple[list, list[str]]:
+    _count_code_loads()
+    rows = runner.fly_task(task)
+    return rows, _counts()[0]
+
+
+def test_a_local_worker_flies_its_first_task_warm():
+    pool = runner.start_local(1)  # one worker: the calls below run in it, after its warm-up, in order
+    try:
+        rows, added = pool.submit(_fly_counted, _tasks(1)[0]).result()
+    finally:
+        runner.stop_local(pool)
+    assert len(rows) == 1 and added == []
+
+
+@pytest.fixture
+def ray_workers(ray_cluster):
+    """The module Ray's workers fly with; they import this module's probes from its pickle (they cannot import tests/)."""
+    ray = pytest.importorskip("ray")
+    from mission.campaign import ray_workers
+
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    return ray_workers
+
+
+def test_a_ray_worker_flies_its_first_task_warm(ray_cluster, ray_workers):
+    cluster = runner.start_ray(2, ray_cluster)
+    ray = cluster.joined()
+    for actor in cluster.actors:  # queued behind each one's warm-up
+        actor.__ray_call__.remote(_count_code_loads)
+    ray.get(list(cluster.warming))  # both warm: the two tasks go one to each, at once
+    flights = ray_workers.fly(_tasks(2), cluster)
+    try:
+        results = [next(flights) for _ in range(2)]
+        counts = ray.get([a.__ray_call__.remote(_counts) for a in cluster.actors])
+    finally:
+        flights.close()  # stops the cluster
+    assert [len(rows) for _, rows in results] == [1, 1]
+    assert [flown for _, flown in counts] == [1, 1]
+    assert [added for added, _ in counts] == [[], []]
+
+
+def test_ray_workers_report_a_failed_task_and_replace_a_dead_worker(ray_cluster, ray_workers):
+    bad = Task("no-such-trial", ("thrust",), 1, 1, ())
+    good = _tasks(5)
+    cluster = runner.start_ray(2, ray_cluster)
+    ray = cluster.joined()
+    flights = ray_workers.fly([bad, *good], cluster)
+    results = {}
+    try:
+        for task, result in flights:
+            results[task.key] = result
+            if not isinstance(result, BaseException) and len(cluster.actors) == 2:
+                ray.kill(cluster.actors[0])  # as if it crashed (no restart): with a task flying or queued
+    finally:
+        flights.close()
+    assert set(results) == {t.key for t in [bad, *good]}  # each task once: none lost, none twice
+    assert "no-such-trial" in str(results.pop(bad.key))
+    died = [r for r in results.values() if isinstance(r, ray.exceptions.RayActorError)]
+    assert len(died) == 1  # the one it flew; what it had queued was flown again by another
+    assert all(len(r) == 1 for r in results.values() if r not in died)
+    assert len(cluster.actors) == 3  # a new worker in its place
+
+
+def test_an_interrupted_ray_sweep_stops_its_workers_and_says_how_to_resume(tmp_path, ray_cluster):
+    spec_path = tmp_path / "s.toml"
+    spec_path.write_text(SPEC.format(seeds=6))
+    out = tmp_path / "out"
+    store = Store(out)
+    folder = os.environ["RAY_AUTH_TOKEN_PATH"].rsplit("/", 1)[0]  # the head's (local_ray.head)
+    proc = subprocess.Popen([sys.executable, "-m", "flightstack", "sweep", str(spec_path), "--out", str(out), "--workers", "2",
+                             "--ray", ray_cluster, "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300  # guard only
+        while not store.done() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        workers = [p for p in local_ray.pids_under(folder) if open(f"/proc/{p}/cmdline").read().startswith("ray::_Worker")]
+        proc.send_signal(signal.SIGTERM)  # a batch system's stop
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "--resume" in err
+    assert 1 <= len(store.done()) < 6
+    deadline = time.monotonic() + 30  # guard: the raylet reaps its workers
+    while set(workers) & set(local_ray.pids_under(folder)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert len(workers) == 2 and not set(workers) & set(local_ray.pids_under(folder))
