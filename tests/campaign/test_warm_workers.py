@@ -94,16 +94,17 @@ def test_a_ray_worker_flies_its_first_task_warm(ray_cluster, ray_workers):
 
 def test_ray_workers_report_a_failed_task_and_replace_a_dead_worker(ray_cluster, ray_workers):
     bad = Task("no-such-trial", ("thrust",), 1, 1, ())
-    good = _tasks(5)
+    good = _tasks(9)  # enough that each worker holds two calls when one is killed
     cluster = runner.start_ray(2, ray_cluster)
     ray = cluster.joined()
+    ray.get(list(cluster.warming))  # both warm: the one killed below has its calls (a failed warm-up stops the sweep)
     flights = ray_workers.fly([bad, *good], cluster)
     results = {}
     try:
         for task, result in flights:
             results[task.key] = result
             if not isinstance(result, BaseException) and len(cluster.actors) == 2:
-                ray.kill(cluster.actors[0])  # as if it crashed (no restart): with a task flying or queued
+                ray.kill(cluster.actors[0])  # as if it crashed (no restart): a task flying, one queued
     finally:
         flights.close()
     assert set(results) == {t.key for t in [bad, *good]}  # each task once: none lost, none twice
