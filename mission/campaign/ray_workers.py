@@ -61,6 +61,8 @@ class Cluster:
         self._error: BaseException | None = None
         self._ray = None
         self._actor_class = None
+        self._lock = threading.Lock()
+        self._stopping: threading.Thread | None = None
         self._thread = threading.Thread(target=self._connect, name="ray-join", daemon=True)
         self._thread.start()
 
@@ -98,19 +100,27 @@ class Cluster:
             raise self._error
         return self._ray
 
-    def stop(self) -> None:
-        """Stop the actors (with any run in flight) and leave the cluster."""
+    def stop(self, wait: bool = True) -> None:
+        """Stop the actors (with any run in flight) and leave the cluster, in a thread; `wait`: until
+        done (a stop without, after the last task, overlaps the caller's table and report: ~0.3 s)."""
+        with self._lock:
+            if self._stopping is None:
+                self._stopping = threading.Thread(target=self._stop, name="ray-stop", daemon=True)
+                self._stopping.start()
+        if wait:
+            self._stopping.join()
+
+    def _stop(self) -> None:
         self._thread.join()
         if self._ray is not None:
             for actor in self.actors:  # now (leaving the job would, later)
                 self._ray.kill(actor)
             self._ray.shutdown()
-            self._ray = None
 
 
 def fly(todo: list[Task], cluster: Cluster) -> Iterator[tuple[Task, list[dict] | BaseException]]:
     """Each task as it finishes, with its rows or its error, flown on the cluster's warm actors; then
-    the cluster is stopped (also when the caller stops early). An actor holds up to two calls, the one
+    the cluster is stopped (at once when the caller stops early; else its stop waits for it). An actor holds up to two calls, the one
     it flies and the next, so that it never waits for this process between two tasks (~15 ms a task
     here: the result's way back, the record written and synced, the next call's way out), but only
     while more tasks are left than actors: the last ones go to whichever actor is free first."""
@@ -155,5 +165,7 @@ def fly(todo: list[Task], cluster: Cluster) -> Iterator[tuple[Task, list[dict] |
                 cluster.add_worker()
             start()  # the next task before this one is recorded (the store syncs each record)
             yield t, result
-    finally:
+    except BaseException:  # stopped early (an interrupt, an error): the workers stop now
         cluster.stop()
+        raise
+    cluster.stop(wait=False)

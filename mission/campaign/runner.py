@@ -107,8 +107,8 @@ def run(tasks: list[Task], store: Store, workers: int, ray_address: str | None =
         on_error: Callable[[Task, BaseException], None] = lambda t, e: None,
         pool: ProcessPoolExecutor | None = None, cluster=None) -> int:
     """Fly every task not yet recorded; the number that failed (each reported through on_error).
-    `pool`, `cluster`: local or Ray workers already started (start_local, start_ray), used and
-    stopped here."""
+    `pool`: local workers already started (start_local), used and shut down here; `cluster`: Ray's
+    (start_ray), used and stopped (its stop() waits for that; started here without one)."""
     store.clean()
     done = store.done()
     todo = [t for t in tasks if t.key not in done]
@@ -116,7 +116,8 @@ def run(tasks: list[Task], store: Store, workers: int, ray_address: str | None =
     if ray_address:
         from mission.campaign import ray_workers
 
-        results = ray_workers.fly(todo, cluster or start_ray(workers, ray_address))
+        own = None if cluster else start_ray(workers, ray_address)
+        results = ray_workers.fly(todo, cluster or own)
     else:
         results = _local(todo, workers, pool)
     failed = 0
@@ -138,4 +139,6 @@ def run(tasks: list[Task], store: Store, workers: int, ray_address: str | None =
             session += per_task
             bar.update(per_task)
             bar.set_postfix_str(f"{session / max(time.monotonic() - t0, 1e-9) * 60:.1f} runs/min")
+    if ray_address and own is not None:
+        own.stop()
     return failed
