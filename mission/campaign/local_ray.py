@@ -20,6 +20,11 @@ from typing import Iterator
 
 START_TIMEOUT_S = 120.0  # guard: a cold start on a busy 2-core machine
 STOP_TIMEOUT_S = 60.0
+# Ray starts its workers at nice 15 (the raylet's worker_niceness): on a machine shared with other
+# work they then get a sliver of a core (bench/sweep.py --ray at load ~2: a task's wall time 1.6-2x its
+# CPU time, where the local workers, at nice 0, got all of it). This cluster's run at the sweep's own
+# priority, as local workers do, unless RAY_worker_niceness says otherwise.
+NICENESS = "RAY_worker_niceness"
 
 
 def _free_port() -> int:
@@ -58,7 +63,7 @@ def head(num_cpus: int) -> Iterator[str]:
         proc = subprocess.Popen(
             ["ray", "start", "--head", "--block", f"--port={port}", "--node-ip-address=127.0.0.1", f"--num-cpus={num_cpus}",
              "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={folder}", "--object-store-memory=100000000"],
-            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env={NICENESS: "0", **os.environ},
         )
     try:
         deadline = time.monotonic() + START_TIMEOUT_S

@@ -1,6 +1,6 @@
 """A sweep's worker flies its first task warm, locally and on Ray: the numba code a flight runs is
 loaded (or compiled) by the worker's warm-up (runner._warm), in the process that then flies, so the
-first task adds no compiled function to it. On Ray, a task that raises is reported and its worker
+first task adds no compiled function to it; the local cluster's workers run at this process's priority. On Ray, a task that raises is reported and its worker
 carries on; a worker that dies fails the task it flew, flies again what it had queued, and is
 replaced; an interrupted sweep stops its workers and says how to resume."""
 
@@ -50,6 +50,10 @@ def _counts(holder=None) -> tuple[list[str], int]:
     return into.added, into.flown
 
 
+def _niceness(_actor) -> int:
+    return os.nice(0)
+
+
 def _fly_counted(task: Task) -> tuple[list, list[str]]:
     _count_code_loads()
     rows = runner.fly_task(task)
@@ -85,11 +89,13 @@ def test_a_ray_worker_flies_its_first_task_warm(ray_cluster, ray_workers):
     try:
         results = [next(flights) for _ in range(2)]
         counts = ray.get([a.__ray_call__.remote(_counts) for a in cluster.actors])
+        niceness = ray.get([a.__ray_call__.remote(_niceness) for a in cluster.actors])
     finally:
         flights.close()  # stops the cluster
     assert [len(rows) for _, rows in results] == [1, 1]
     assert [flown for _, flown in counts] == [1, 1]
     assert [added for added, _ in counts] == [[], []]
+    assert niceness == [os.nice(0)] * 2  # as a local worker's (local_ray.head: Ray's default is 15)
 
 
 def test_ray_workers_report_a_failed_task_and_replace_a_dead_worker(ray_cluster, ray_workers):
