@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -57,6 +58,12 @@ def run(args) -> int:
             cluster.stop()
 
 
+def _import_report() -> None:
+    import scipy.stats  # noqa: F401 - mission.stats imports it at its first statistic
+
+    from mission.campaign import report  # noqa: F401
+
+
 def _sweep(args, pool, cluster) -> int:
     from mission.campaign import report, runner, spec, version
     from mission.campaign.table import Store
@@ -87,6 +94,9 @@ def _sweep(args, pool, cluster) -> int:
     def on_error(task, e):
         print(f"\nrun failed: seed {task.seed}, {dict(task.settings)}: {type(e).__name__}: {e}", file=sys.stderr)
 
+    # the report's imports (Matplotlib, scipy.stats: ~1.7 s of CPU) while the workers warm up and fly,
+    # not after the last run, when nothing else is left to do
+    threading.Thread(target=_import_report, name="report-imports", daemon=True).start()
     signal.signal(signal.SIGTERM, _interrupt)  # a batch system's stop is an interrupt like Ctrl-C
     # Ctrl-C too, even when started with SIGINT ignored (a non-interactive shell's background job):
     # Python then leaves it ignored, and the stop the sweep promises would never come
