@@ -113,6 +113,7 @@ def run(tasks: list[Task], store: Store, workers: int, ray_address: str | None =
     done = store.done()
     todo = [t for t in tasks if t.key not in done]
     per_task = len(tasks[0].controllers) if tasks else 0
+    own = None  # a cluster started here
     if ray_address:
         from mission.campaign import ray_workers
 
@@ -139,6 +140,6 @@ def run(tasks: list[Task], store: Store, workers: int, ray_address: str | None =
             session += per_task
             bar.update(per_task)
             bar.set_postfix_str(f"{session / max(time.monotonic() - t0, 1e-9) * 60:.1f} runs/min")
-    if ray_address and own is not None:
+    if own is not None:
         own.stop()
     return failed

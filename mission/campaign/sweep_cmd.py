@@ -59,13 +59,14 @@ def run(args) -> int:
 
 
 def _import_report() -> None:
+    import pyarrow.parquet  # noqa: F401 - the table's (pandas imports it at the first write)
     import scipy.stats  # noqa: F401 - mission.stats imports it at its first statistic
 
-    from mission.campaign import report  # noqa: F401
+    from mission.campaign import report  # noqa: F401 - Matplotlib, pandas
 
 
 def _sweep(args, pool, cluster) -> int:
-    from mission.campaign import report, runner, spec, version
+    from mission.campaign import runner, spec, version
     from mission.campaign.table import Store
 
     try:
@@ -94,8 +95,8 @@ def _sweep(args, pool, cluster) -> int:
     def on_error(task, e):
         print(f"\nrun failed: seed {task.seed}, {dict(task.settings)}: {type(e).__name__}: {e}", file=sys.stderr)
 
-    # the report's imports (Matplotlib, scipy.stats: ~1.7 s of CPU) while the workers warm up and fly,
-    # not after the last run, when nothing else is left to do
+    # the table's and the report's imports (pandas, Matplotlib, scipy.stats: ~1.7 s of CPU) while the
+    # workers warm up and fly, not before the spec's checks or after the last run
     threading.Thread(target=_import_report, name="report-imports", daemon=True).start()
     signal.signal(signal.SIGTERM, _interrupt)  # a batch system's stop is an interrupt like Ctrl-C
     # Ctrl-C too, even when started with SIGINT ignored (a non-interactive shell's background job):
@@ -111,6 +112,8 @@ def _sweep(args, pool, cluster) -> int:
         print(f"\ninterrupted: {n} of {len(tasks)} tasks recorded in {out}; carry on with --resume --out {out}", file=sys.stderr)
         return 130
     df = store.merge(tasks)
+    from mission.campaign import report  # imported meanwhile (_import_report)
+
     md = report.write(df, list(sweep.axes), list(sweep.controllers), out)
     print(f"{len(df)} runs -> {out / 'table.parquet'}, {md}")
     if failed:
