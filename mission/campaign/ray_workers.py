@@ -51,7 +51,7 @@ class _NoSigtermNote(logging.Filter):
 
 class Cluster:
     """The connection to the cluster at `address` and `workers` actors warming up, made in a thread
-    started here, so that joining (import ray ~1 s, ray.init ~2 s on this 2-core machine) and the
+    started here, so that joining (import ray 0.3-1.3 s, ray.init 0.4-1.6 s on this 2-core machine) and the
     actors' start-up and warm-up overlap the caller's own work; `joined` waits for the connection."""
 
     def __init__(self, workers: int, address: str) -> None:
