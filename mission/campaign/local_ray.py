@@ -21,9 +21,9 @@ from typing import Iterator
 START_TIMEOUT_S = 120.0  # guard: a cold start on a busy 2-core machine
 STOP_TIMEOUT_S = 60.0
 # Ray starts its workers at nice 15 (the raylet's worker_niceness): on a machine shared with other
-# work they then get a sliver of a core (bench/sweep.py --ray at load ~2: a task's wall time 1.6-2x its
-# CPU time, where the local workers, at nice 0, got all of it). This cluster's run at the sweep's own
-# priority, as local workers do, unless RAY_worker_niceness says otherwise.
+# work they then yield to it (bench/sweep.py --ray at load ~2: a task's wall time 1.4-1.8x its CPU
+# time at nice 15, 1.03-1.06x at nice 0, as the local workers'). This cluster's run at the sweep's
+# own priority, as local workers do, unless RAY_worker_niceness says otherwise.
 NICENESS = "RAY_worker_niceness"
 
 
