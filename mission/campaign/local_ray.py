@@ -20,6 +20,11 @@ from typing import Iterator
 
 START_TIMEOUT_S = 120.0  # guard: a cold start on a busy 2-core machine
 STOP_TIMEOUT_S = 60.0
+# Ray starts its workers at nice 15 (the raylet's worker_niceness): on a machine shared with other
+# work they then yield to it (bench/sweep.py --ray at load ~2: a task's wall time 1.4-1.8x its CPU
+# time at nice 15, 1.03-1.06x at nice 0, as the local workers'). This cluster's run at the sweep's
+# own priority, as local workers do, unless RAY_worker_niceness says otherwise.
+NICENESS = "RAY_worker_niceness"
 
 
 def _free_port() -> int:
@@ -29,12 +34,14 @@ def _free_port() -> int:
 
 
 def pids_under(folder: str) -> list[int]:
-    """Processes whose command line names the cluster's temp folder (its GCS, raylet, workers...)."""
+    """Processes whose command line names the cluster's temp folder (its GCS, raylet...) or whose
+    environment does (its workers, which rename themselves `ray::<task>`, and any driver started
+    from this process), this one not included."""
     pids = []
     for d in Path("/proc").iterdir():
         if d.name.isdigit() and int(d.name) != os.getpid():
             try:
-                if folder in (d / "cmdline").read_bytes().decode(errors="replace"):
+                if any(folder in (d / f).read_bytes().decode(errors="replace") for f in ("cmdline", "environ")):
                     pids.append(int(d.name))
             except OSError:
                 pass
@@ -56,7 +63,7 @@ def head(num_cpus: int) -> Iterator[str]:
         proc = subprocess.Popen(
             ["ray", "start", "--head", "--block", f"--port={port}", "--node-ip-address=127.0.0.1", f"--num-cpus={num_cpus}",
              "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={folder}", "--object-store-memory=100000000"],
-            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env={NICENESS: "0", **os.environ},
         )
     try:
         deadline = time.monotonic() + START_TIMEOUT_S

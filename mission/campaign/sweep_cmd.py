@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -44,17 +45,28 @@ def run(args) -> int:
         print("error: --allow-code-change goes with --resume", file=sys.stderr)
         return 2
     precompile.ensure(progress=not args.quiet, quiet=True)  # quiet: its runs fly in-process; first: the spec's checks build worlds, which compiles them alone
-    # the local workers start now: their start-up overlaps the spec's checks; stopped if nothing flies
+    # the workers start now (local processes, or the Ray cluster joined and its actors): their start-up
+    # overlaps the spec's checks; stopped if nothing flies
     pool = runner.start_local(args.workers) if args.ray is None else None
+    cluster = runner.start_ray(args.workers, args.ray) if args.ray is not None else None
     try:
-        return _sweep(args, pool)
-    finally:
+        return _sweep(args, pool, cluster)
+    finally:  # after a sweep, its workers are gone already
         if pool is not None:
-            runner.stop_local(pool)  # after a sweep, its workers are gone already
+            runner.stop_local(pool)
+        if cluster is not None:
+            cluster.stop()
 
 
-def _sweep(args, pool) -> int:
-    from mission.campaign import report, runner, spec, version
+def _import_report() -> None:
+    import pyarrow.parquet  # noqa: F401 - the table's (pandas imports it at the first write)
+    import scipy.stats  # noqa: F401 - mission.stats imports it at its first statistic
+
+    from mission.campaign import report  # noqa: F401 - Matplotlib, pandas
+
+
+def _sweep(args, pool, cluster) -> int:
+    from mission.campaign import runner, spec, version
     from mission.campaign.table import Store
 
     try:
@@ -83,12 +95,15 @@ def _sweep(args, pool) -> int:
     def on_error(task, e):
         print(f"\nrun failed: seed {task.seed}, {dict(task.settings)}: {type(e).__name__}: {e}", file=sys.stderr)
 
+    # the table's and the report's imports (pandas, Matplotlib, scipy.stats: ~1.7 s of CPU) while the
+    # workers warm up and fly, not before the spec's checks or after the last run
+    threading.Thread(target=_import_report, name="report-imports", daemon=True).start()
     signal.signal(signal.SIGTERM, _interrupt)  # a batch system's stop is an interrupt like Ctrl-C
     # Ctrl-C too, even when started with SIGINT ignored (a non-interactive shell's background job):
     # Python then leaves it ignored, and the stop the sweep promises would never come
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        failed = runner.run(tasks, store, args.workers, args.ray, not args.quiet, on_error, pool)
+        failed = runner.run(tasks, store, args.workers, args.ray, not args.quiet, on_error, pool, cluster)
     except runner.RunFailed as e:  # no Ray, no cluster: a failure at run time, nothing flown
         print(f"error: {e}", file=sys.stderr)
         return 1
@@ -97,6 +112,8 @@ def _sweep(args, pool) -> int:
         print(f"\ninterrupted: {n} of {len(tasks)} tasks recorded in {out}; carry on with --resume --out {out}", file=sys.stderr)
         return 130
     df = store.merge(tasks)
+    from mission.campaign import report  # imported meanwhile (_import_report)
+
     md = report.write(df, list(sweep.axes), list(sweep.controllers), out)
     print(f"{len(df)} runs -> {out / 'table.parquet'}, {md}")
     if failed:
