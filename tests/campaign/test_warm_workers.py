@@ -4,11 +4,13 @@ first task adds no compiled function to it; the local cluster's workers run at t
 carries on; a worker that dies fails the task it flew, flies again what it had queued, and is
 replaced; an interrupted sweep stops its workers and says how to resume."""
 
+import importlib
 import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -22,74 +24,45 @@ def _tasks(seeds: int) -> list[Task]:
     return runner.tasks_of(spec.parse(SPEC.format(seeds=seeds)))
 
 
-def _count_code_loads(holder=None) -> None:
-    """From now on, count the compiled functions this process adds (numba's add_overload: a cache
-    load or a compile) and the tasks it flies, in `holder` (an actor) or this module."""
-    from numba.core.dispatcher import Dispatcher
-
-    from mission.campaign import ray_workers
-
-    into = holder if holder is not None else sys.modules[__name__]
-    into.added, into.flown = [], 0
-    add_overload, fly_task = Dispatcher.add_overload, ray_workers.fly_task
-
-    def counting(self, cres):
-        into.added.append(self.py_func.__qualname__)
-        return add_overload(self, cres)
-
-    def flying(task):
-        into.flown += 1
-        return fly_task(task)
-
-    Dispatcher.add_overload = counting
-    ray_workers.fly_task = flying
+@pytest.fixture
+def probe(monkeypatch):
+    """warm_probe, importable here and in the local workers spawned from now on."""
+    here = str(Path(__file__).parent)
+    monkeypatch.syspath_prepend(here)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(filter(None, (here, os.environ.get("PYTHONPATH")))))
+    return importlib.import_module("warm_probe")
 
 
-def _counts(holder=None) -> tuple[list[str], int]:
-    into = holder if holder is not None else sys.modules[__name__]
-    return into.added, into.flown
-
-
-def _niceness(_actor) -> int:
-    return os.nice(0)
-
-
-def _fly_counted(task: Task) -> tuple[list, list[str]]:
-    _count_code_loads()
-    rows = runner.fly_task(task)
-    return rows, _counts()[0]
-
-
-def test_a_local_worker_flies_its_first_task_warm():
+def test_a_local_worker_flies_its_first_task_warm(probe):
     pool = runner.start_local(1)  # one worker: the calls below run in it, after its warm-up, in order
     try:
-        rows, added = pool.submit(_fly_counted, _tasks(1)[0]).result()
+        rows, added = pool.submit(probe._fly_counted, _tasks(1)[0]).result()
     finally:
         runner.stop_local(pool)
     assert len(rows) == 1 and added == []
 
 
 @pytest.fixture
-def ray_workers(ray_cluster):
-    """The module Ray's workers fly with; they import this module's probes from its pickle (they cannot import tests/)."""
+def ray_workers(ray_cluster, probe):
+    """The module Ray's workers fly with; they receive the probes by value (they cannot import tests/)."""
     ray = pytest.importorskip("ray")
     from mission.campaign import ray_workers
 
-    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    ray.cloudpickle.register_pickle_by_value(probe)
     return ray_workers
 
 
-def test_a_ray_worker_flies_its_first_task_warm(ray_cluster, ray_workers):
+def test_a_ray_worker_flies_its_first_task_warm(ray_cluster, ray_workers, probe):
     cluster = runner.start_ray(2, ray_cluster)
     ray = cluster.joined()
     for actor in cluster.actors:  # queued behind each one's warm-up
-        actor.__ray_call__.remote(_count_code_loads)
+        actor.__ray_call__.remote(probe._count_code_loads)
     ray.get(list(cluster.warming))  # both warm: the two tasks go one to each, at once
     flights = ray_workers.fly(_tasks(2), cluster)
     try:
         results = [next(flights) for _ in range(2)]
-        counts = ray.get([a.__ray_call__.remote(_counts) for a in cluster.actors])
-        niceness = ray.get([a.__ray_call__.remote(_niceness) for a in cluster.actors])
+        counts = ray.get([a.__ray_call__.remote(probe._counts) for a in cluster.actors])
+        niceness = ray.get([a.__ray_call__.remote(probe._niceness) for a in cluster.actors])
     finally:
         flights.close()  # stops the cluster
     assert [len(rows) for _, rows in results] == [1, 1]
