@@ -2,7 +2,10 @@
 at two plate heights; a Ray cluster of one for the tests that fly through Ray."""
 
 import os
+import subprocess
+import sys
 import textwrap
+import time
 
 import pytest
 
@@ -23,6 +26,30 @@ def tiny_spec(tmp_path):
         return p
 
     return make
+
+
+@pytest.fixture
+def interrupted_sweep():
+    """Run `flightstack sweep ARGS...` until its store has a run, then send it `signum`; its exit
+    code, its stderr and its workers' pids as `workers_of(its pid)` found them just before."""
+
+    def run(args: list[str], store, signum: int, workers_of) -> tuple[int, str, list[int]]:
+        proc = subprocess.Popen([sys.executable, "-m", "flightstack", "sweep", *args], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        try:
+            deadline = time.monotonic() + 300  # guard only (a cold numba cache compiles first)
+            while not store.done() and proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.05)
+            workers = workers_of(proc.pid)
+            proc.send_signal(signum)
+            _, err = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        return proc.returncode, err, workers
+
+    return run
 
 
 @pytest.fixture(scope="session")

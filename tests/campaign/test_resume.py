@@ -7,7 +7,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -66,25 +65,13 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_interrupted_sweep_resumes_without_flying_a_finished_run_again(tmp_path, tiny_spec, signum):
+def test_interrupted_sweep_resumes_without_flying_a_finished_run_again(tmp_path, tiny_spec, signum, interrupted_sweep):
     spec_path = tiny_spec(2, ["thrust"])  # 2 plate heights x 2 seeds = 4 tasks
     tasks = runner.tasks_of(spec.load(spec_path))
     out = tmp_path / "out"
     store = Store(out)
-    proc = subprocess.Popen([sys.executable, "-m", "flightstack", "sweep", str(spec_path), "--out", str(out), "--workers", "2", "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 300  # guard only (a cold numba cache compiles first)
-        while not store.done() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.05)
-        workers = _children(proc.pid)
-        proc.send_signal(signum)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 130, err
+    code, err, workers = interrupted_sweep([str(spec_path), "--out", str(out), "--workers", "2", "--quiet"], store, signum, _children)
+    assert code == 130, err
     assert "interrupted" in err and "--resume" in err
     deadline = time.monotonic() + 10  # guard: multiprocessing's resource tracker exits once it reads its pipe's end
     while any(_alive(p) for p in workers) and time.monotonic() < deadline:

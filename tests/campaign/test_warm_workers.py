@@ -7,8 +7,6 @@ replaced; an interrupted sweep stops its workers and says how to resume."""
 import importlib
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -94,26 +92,19 @@ def test_ray_workers_report_a_failed_task_and_replace_a_dead_worker(ray_cluster,
     assert len(cluster.actors) == 3  # a new worker in its place
 
 
-def test_an_interrupted_ray_sweep_stops_its_workers_and_says_how_to_resume(tmp_path, ray_cluster):
+def test_an_interrupted_ray_sweep_stops_its_workers_and_says_how_to_resume(tmp_path, ray_cluster, interrupted_sweep):
     spec_path = tmp_path / "s.toml"
     spec_path.write_text(SPEC.format(seeds=6))
     out = tmp_path / "out"
     store = Store(out)
     folder = os.environ["RAY_AUTH_TOKEN_PATH"].rsplit("/", 1)[0]  # the head's (local_ray.head)
-    proc = subprocess.Popen([sys.executable, "-m", "flightstack", "sweep", str(spec_path), "--out", str(out), "--workers", "2",
-                             "--ray", ray_cluster, "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 300  # guard only
-        while not store.done() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.05)
-        workers = [p for p in local_ray.pids_under(folder) if open(f"/proc/{p}/cmdline").read().startswith("ray::_Worker")]
-        proc.send_signal(signal.SIGTERM)  # a batch system's stop
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 130, err
+
+    def ray_workers_now(_pid: int) -> list[int]:
+        return [p for p in local_ray.pids_under(folder) if open(f"/proc/{p}/cmdline").read().startswith("ray::_Worker")]
+
+    code, err, workers = interrupted_sweep([str(spec_path), "--out", str(out), "--workers", "2", "--ray", ray_cluster, "--quiet"],
+                                           store, signal.SIGTERM, ray_workers_now)  # SIGTERM: a batch system's stop
+    assert code == 130, err
     assert "interrupted" in err and "--resume" in err
     assert 1 <= len(store.done()) < 6
     deadline = time.monotonic() + 30  # guard: the raylet reaps its workers
