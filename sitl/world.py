@@ -73,7 +73,7 @@ from numba import njit
 from numba import types as nbtypes
 from numba.experimental import structref
 
-from flightstack.types import EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PowerSample, Quat, Vec3
+from flightstack.types import EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PowerSample, Quat, Vec3, fast_maker
 from flightstack.bundle import bundle_maker, bundle_type
 from sitl.borrowed import borrowed
 from sitl.config import ConfigError
@@ -310,6 +310,9 @@ class Truth:
     bus_current: float  # A
 
 
+_make_truth = fast_maker(Truth)
+
+
 def _unread(sensor) -> int:
     """Samples a sensor wrote to its ring that have not been polled yet."""
     d = sensor.delivery
@@ -511,7 +514,7 @@ class World:
         n = self.n_rotors
         s = x.tolist()  # the state as Python floats in one call (a float() per element cost ~6x more)
         # by position (t_us, position, velocity, q, roll, pitch, yaw, rates, rotor speed and thrust, bus)
-        return Truth(self.t_us, tuple(s[L.X_POS : L.X_POS + 3]), tuple(s[L.X_VEL : L.X_VEL + 3]),
+        return _make_truth(self.t_us, tuple(s[L.X_POS : L.X_POS + 3]), tuple(s[L.X_VEL : L.X_VEL + 3]),
                      tuple(s[L.X_Q : L.X_Q + 4]), float(roll), float(pitch), float(yaw),
                      tuple(s[L.X_RATE : L.X_RATE + 3]), tuple(s[L.X_OMEGA : L.X_OMEGA + n]),
                      tuple(a[:, L.A_THRUST].tolist()), float(b[L.B_VOLT]), float(b[L.B_CURR]))  # fmt: skip

@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.types import GyroSample
+from flightstack.types import GyroSample, fast_maker
 from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
@@ -35,6 +35,7 @@ S_BIAS = N_HEADER  # per-axis bias (3), drawn at construction
 N_STATE = S_BIAS + 3
 RING_RATES = 2  # ring row: stamp, visible, p, q, r (rad/s)
 RING_COLS = RING_RATES + 3
+_make = fast_maker(GyroSample)
 
 
 def load_fc_gyro_params(name: str = "fc_gyro", overrides: dict | None = None) -> np.ndarray:
@@ -76,5 +77,5 @@ class FcGyro(SampledSensor):
     def samples(self, rows) -> list[GyroSample]:
         """Samples of ring rows, stamped with the instant they describe."""
         c = RING_RATES
-        return [GyroSample(int(r[0]), (r[c], r[c + 1], r[c + 2])) for r in rows.tolist()]
+        return [_make(int(r[0]), (r[c], r[c + 1], r[c + 2])) for r in rows.tolist()]
 

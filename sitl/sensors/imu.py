@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.types import ImuSample
+from flightstack.types import ImuSample, fast_maker
 from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
@@ -48,6 +48,7 @@ N_STATE = S_BIAS + N_CH
 
 RING_VALUES = 2  # ring row: stamp, visible, the 9 channels
 RING_COLS = RING_VALUES + N_CH
+_make = fast_maker(ImuSample)
 
 
 def load_imu_params(name: str = "imu", overrides: dict | None = None) -> np.ndarray:
@@ -119,7 +120,7 @@ class Imu(SampledSensor):
 
     def samples(self, rows) -> list[ImuSample]:
         """Samples of ring rows, stamped with the instant they describe (fields by position: t_us,
-        roll, pitch, yaw, rates, accel; keywords cost a frozen dataclass ~40 % more)."""
+        roll, pitch, yaw, rates, accel; fast_maker: the generated __init__ costs ~2.5x)."""
         v = RING_VALUES
-        return [ImuSample(int(r[0]), r[v], r[v + 1], r[v + 2], (r[v + 3], r[v + 4], r[v + 5]), (r[v + 6], r[v + 7], r[v + 8]))
+        return [_make(int(r[0]), r[v], r[v + 1], r[v + 2], (r[v + 3], r[v + 4], r[v + 5]), (r[v + 6], r[v + 7], r[v + 8]))
                 for r in rows.tolist()]  # fmt: skip

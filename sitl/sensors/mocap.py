@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.types import MocapSample
+from flightstack.types import MocapSample, fast_maker
 from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.environment.noise import normal_to_uniform, take_row
@@ -38,6 +38,7 @@ N_STATE = N_HEADER
 NOISE_COLS = 7  # position (3), rotation (3), drop decision (1)
 RING_POS, RING_Q = 2, 5  # ring row: stamp, visible, position (3), q (4)
 RING_COLS = 9
+_make = fast_maker(MocapSample)
 
 
 def load_mocap_params(name: str = "mocap", overrides: dict | None = None) -> np.ndarray:
@@ -108,6 +109,6 @@ class Mocap(SampledSensor):
         """Frames of ring rows, stamped with their exposure time (fields by position: t_us, position, q)."""
         p, q = RING_POS, RING_Q
         return [
-            MocapSample(int(r[0]), (r[p], r[p + 1], r[p + 2]), (r[q], r[q + 1], r[q + 2], r[q + 3]))
+            _make(int(r[0]), (r[p], r[p + 1], r[p + 2]), (r[q], r[q + 1], r[q + 2], r[q + 3]))
             for r in rows.tolist()
         ]
