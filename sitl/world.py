@@ -79,7 +79,7 @@ from sitl.borrowed import borrowed
 from sitl.config import ConfigError
 from sitl.environment import FAN_PLACEMENTS
 from sitl.environment.fan import S_BEND_ROTOR, S_LEVEL, Fan, fan_compose, fan_disc_shape, fan_set_deflection, fan_step, load_fan_params
-from sitl.environment.noise import take_row
+from sitl.environment.noise import PCG_WORDS, refill_rows, take_row
 from sitl.environment.plate import S_Z_GROUND, S_Z_TOP, Plate, load_plate_params, plate_cover, plate_moving, plate_placed, plate_step
 from sitl.environment.wind import Wind, load_wind_params, wind_gusty, wind_step, wind_velocity
 from sitl.fastmath import FASTMATH
@@ -285,6 +285,26 @@ def set_fast_sensors(kernel, on, t_us):
         stop_clock(k.esc_s)
 
 
+@njit(cache=True)
+def refill_noise(kernel, pcg):
+    """World.sync's noise refills in one compiled call: every block (World._noise's order, its
+    PCG64 state in pcg[i]) at least half used is refilled (sitl.environment.noise.refill_rows).
+    Returns -1, or the index of a block that overran (more rows used than it holds: nothing is
+    refilled then, and NoiseBlock.check reports it)."""
+    k = kernel
+    blocks = ((k.vrs_noise, k.vrs_state), (k.fan_n, k.fan_s), (k.wind_n, k.wind_s), (k.lc_n, k.lc_s),
+              (k.imu_n, k.imu_s), (k.moc_n, k.moc_s), (k.pow_n, k.pow_s), (k.gyr_n, k.gyr_s), (k.esc_n, k.esc_s))
+    for i in range(len(blocks)):
+        noise, state = blocks[i]
+        if state[0] > noise.shape[0]:
+            return i
+    for i in range(len(blocks)):
+        noise, state = blocks[i]
+        if 2 * state[0] >= noise.shape[0]:
+            refill_rows(noise, state, pcg, i)
+    return -1
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def run_ticks(kernel, throttle, t_us, n_ticks, loadcell_out):
     """n_ticks world ticks at constant throttle from t_us (the plant alone)."""
@@ -394,7 +414,10 @@ class World:
         # (block, state whose [0] is the block's cursor), see sitl.environment.noise
         self._noise = [(pl.vrs, pl.vrs_state)] + [
             (m.noise, m.state) for m in (self.fan, self.wind, self.loadcells, self.imu, self.mocap, self.power, self.fc_gyro, self.esc)
-        ]
+        ]  # refill_noise's order
+        self._pcg = np.zeros((len(self._noise), PCG_WORDS), dtype=np.uint64)  # the blocks' PCG64 states
+        for i, (block, _) in enumerate(self._noise):  # every model has drawn its construction-time values
+            block.use_stream(self._pcg, i)
         self._delivered = {"imu": self.imu, "mocap": self.mocap, "power": self.power, "fc_gyro": self.fc_gyro,
                            "esc": self.esc}
         self._pending: dict[str, list[np.ndarray]] = {name: [] for name in self._delivered}  # drained row blocks
@@ -457,9 +480,10 @@ class World:
         Refilling only half-used blocks keeps the per-frame cost low; the rows a model sees do not
         depend on when its block is refilled.
         """
-        for block, state in self._noise:
-            if 2 * state[0] >= block.rows:
-                block.refill(state)
+        bad = refill_noise(self.kernel, self._pcg)
+        if bad >= 0:
+            block, state = self._noise[bad]
+            block.check(state)  # raises: the overrun
         # samples wait in their sensor's ring until polled; a ring half full is drained into the
         # pending list so that it never overruns when nobody polls (the plant alone); as raw rows
         # in one copy, made samples only if polled (the FC gyro and ESC rows the plant alone
