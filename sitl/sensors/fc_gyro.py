@@ -76,6 +76,5 @@ class FcGyro(SampledSensor):
 
     def samples(self, rows) -> list[GyroSample]:
         """Samples of ring rows, stamped with the instant they describe."""
-        c = RING_RATES
-        return [_make(int(r[0]), (r[c], r[c + 1], r[c + 2])) for r in rows.tolist()]
+        return [_make(int(t), (p, q, r)) for t, _, p, q, r in rows.tolist()]
 

@@ -120,7 +120,7 @@ class Imu(SampledSensor):
 
     def samples(self, rows) -> list[ImuSample]:
         """Samples of ring rows, stamped with the instant they describe (fields by position: t_us,
-        roll, pitch, yaw, rates, accel; fast_maker: the generated __init__ costs ~2.5x)."""
-        v = RING_VALUES
-        return [_make(int(r[0]), r[v], r[v + 1], r[v + 2], (r[v + 3], r[v + 4], r[v + 5]), (r[v + 6], r[v + 7], r[v + 8]))
-                for r in rows.tolist()]  # fmt: skip
+        roll, pitch, yaw, rates, accel; fast_maker: the generated __init__ costs ~2.5x; the row
+        unpacked in the loop's target, ~20 % less than indexing it)."""
+        return [_make(int(t), roll, pitch, yaw, (p, q, r), (ax, ay, az))
+                for t, _, roll, pitch, yaw, p, q, r, ax, ay, az in rows.tolist()]  # fmt: skip

@@ -107,8 +107,4 @@ class Mocap(SampledSensor):
 
     def samples(self, rows) -> list[MocapSample]:
         """Frames of ring rows, stamped with their exposure time (fields by position: t_us, position, q)."""
-        p, q = RING_POS, RING_Q
-        return [
-            _make(int(r[0]), (r[p], r[p + 1], r[p + 2]), (r[q], r[q + 1], r[q + 2], r[q + 3]))
-            for r in rows.tolist()
-        ]
+        return [_make(int(t), (x, y, z), (qw, qx, qy, qz)) for t, _, x, y, z, qw, qx, qy, qz in rows.tolist()]

@@ -85,4 +85,4 @@ class PowerMonitor(SampledSensor):
     def samples(self, rows) -> list[PowerSample]:
         """Readings of ring rows, stamped with the instant they describe (fields by position: t_us,
         voltage, current)."""
-        return [_make(int(r[0]), r[RING_V], r[RING_I]) for r in rows.tolist()]
+        return [_make(int(t), v, i) for t, _, v, i in rows.tolist()]

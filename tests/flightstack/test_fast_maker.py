@@ -12,6 +12,7 @@ import pytest
 
 from flightstack.types import (EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PositionSetpoint,
                                PowerSample, fast_maker)
+from sitl.sensors import fc_gyro, imu, mocap, power
 from sitl.sensors.esc import CH, RING_COLS, RING_VALUES, EscTelemetry, load_esc_params
 from sitl.world import Truth
 
@@ -94,3 +95,30 @@ def test_esc_rounds_map_each_rotors_channels():
     assert out[1] == EscSample(2000, speed=(100.0, 101.0, 102.0, 103.0), current=(110.0, 111.0, 112.0, 113.0),
                                voltage=(120.0, 121.0, 122.0, 123.0))
     assert all(type(v) is float for v in out[0].speed)
+
+
+def _rows(cols):
+    rows = np.arange(2 * cols, dtype=np.float64).reshape(2, cols) + 0.5
+    rows[:, 0] = (1000.0, 2000.0)  # stamps (whole us), then visible and the values
+    return rows
+
+
+def test_the_other_sensors_rows_map_to_their_fields():
+    """Each sampler's ring columns (its module's RING_* layout) land in the typed fields."""
+    rng = np.random.default_rng(0)
+    r = _rows(imu.RING_COLS)[1]
+    v = imu.RING_VALUES
+    got = imu.Imu(imu.load_imu_params("imu"), rng).samples(_rows(imu.RING_COLS))
+    assert got[1] == ImuSample(t_us=2000, roll=r[v], pitch=r[v + 1], yaw=r[v + 2], rates=tuple(r[v + 3 : v + 6]),
+                               accel=tuple(r[v + 6 : v + 9]))
+    r = _rows(mocap.RING_COLS)[1]
+    got = mocap.Mocap(mocap.load_mocap_params("mocap"), rng).samples(_rows(mocap.RING_COLS))
+    assert got[1] == MocapSample(t_us=2000, position=tuple(r[mocap.RING_POS : mocap.RING_POS + 3]),
+                                 q=tuple(r[mocap.RING_Q : mocap.RING_Q + 4]))
+    r = _rows(power.RING_COLS)[1]
+    got = power.PowerMonitor(power.load_power_params("power"), rng).samples(_rows(power.RING_COLS))
+    assert got[1] == PowerSample(t_us=2000, voltage=r[power.RING_V], current=r[power.RING_I])
+    r = _rows(fc_gyro.RING_COLS)[1]
+    got = fc_gyro.FcGyro(fc_gyro.load_fc_gyro_params("fc_gyro"), rng).samples(_rows(fc_gyro.RING_COLS))
+    assert got[1] == GyroSample(t_us=2000, rates=tuple(r[fc_gyro.RING_RATES : fc_gyro.RING_RATES + 3]))
+    assert all(type(s.t_us) is int for s in got)
