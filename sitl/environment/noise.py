@@ -40,6 +40,7 @@ _M64 = (1 << 64) - 1
 _WI = np.asarray(wi_double, dtype=np.float64)
 _KI = np.asarray(ki_double, dtype=np.int64)  # all below 2**52: int64 compares as numpy's uint64 does
 _FI = np.asarray(fi_double, dtype=np.float64)
+_SIGN = np.array([1.0, -1.0])  # times +-1: exact, -0.0 for a zero as numpy's -x
 _U53 = 1.0 / 9007199254740992.0  # numpy's next_double: the top 53 bits times 2**-53
 U = np.uint64
 
@@ -92,9 +93,7 @@ def _normal(hi, lo, inc_hi, inc_lo):
         idx = np.intp(r & U(0xFF))
         r >>= U(8)
         rabs = np.int64((r >> U(1)) & U(0x000FFFFFFFFFFFFF))
-        x = rabs * _WI[idx]
-        if r & U(1):
-            x = -x
+        x = rabs * _WI[idx] * _SIGN[np.intp(r & U(1))]  # -x on the sign bit, without a branch (50/50)
         if rabs < _KI[idx]:
             return x, hi, lo
         if idx == 0:  # the tail beyond the base layer
