@@ -75,7 +75,7 @@ from numba.experimental import structref
 
 from flightstack.types import EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PowerSample, Quat, Vec3, fast_maker
 from flightstack.bundle import bundle_maker, bundle_type
-from sitl.borrowed import borrowed
+from sitl.borrowed import NO_NRT, borrowed
 from sitl.config import ConfigError
 from sitl.environment import FAN_PLACEMENTS
 from sitl.environment.fan import S_BEND_ROTOR, S_LEVEL, Fan, fan_compose, fan_disc_shape, fan_set_deflection, fan_step, load_fan_params
@@ -285,6 +285,12 @@ def set_fast_sensors(kernel, on, t_us):
         stop_clock(k.esc_s)
 
 
+@njit(cache=True, **NO_NRT)
+def _refill_if_due(noise, state, pcg, slot):
+    if 2 * state[0] >= noise.shape[0]:
+        refill_rows(noise, state, pcg, slot)
+
+
 @njit(cache=True)
 def refill_noise(kernel, pcg):
     """World.sync's noise refills in one compiled call: every block (World._noise's order, its
@@ -298,10 +304,17 @@ def refill_noise(kernel, pcg):
         noise, state = blocks[i]
         if state[0] > noise.shape[0]:
             return i
-    for i in range(len(blocks)):
-        noise, state = blocks[i]
-        if 2 * state[0] >= noise.shape[0]:
-            refill_rows(noise, state, pcg, i)
+    # one call a block, not a loop over the tuple: indexed by a loop variable, the tuple's arrays
+    # were reloaded from memory on every draw (2x the draws' cost)
+    _refill_if_due(k.vrs_noise, k.vrs_state, pcg, 0)
+    _refill_if_due(k.fan_n, k.fan_s, pcg, 1)
+    _refill_if_due(k.wind_n, k.wind_s, pcg, 2)
+    _refill_if_due(k.lc_n, k.lc_s, pcg, 3)
+    _refill_if_due(k.imu_n, k.imu_s, pcg, 4)
+    _refill_if_due(k.moc_n, k.moc_s, pcg, 5)
+    _refill_if_due(k.pow_n, k.pow_s, pcg, 6)
+    _refill_if_due(k.gyr_n, k.gyr_s, pcg, 7)
+    _refill_if_due(k.esc_n, k.esc_s, pcg, 8)
     return -1
 
 
