@@ -11,8 +11,9 @@ normal column with the normal CDF, so every column stays one sequential normal s
 The refills draw in compiled code (`refill_rows`; the World refills all its blocks in one call):
 numpy's own `Generator.standard_normal`, bit for bit, with the generator's PCG64 state held as four
 uint64 words that the block advances itself, from the block's first refill (or the World's
-hand-over, `use_stream`) on: numpy's ziggurat over an inlined 128-bit LCG costs ~35 % less a normal
-than numpy's draw through its bit generator's function pointer, and no Python per block.
+hand-over, `use_stream`) on: numpy's ziggurat over an inlined 128-bit LCG, its sign applied without
+a branch, costs ~4 ns a normal against ~12 ns for numpy's draw through its bit generator's function
+pointer, and no Python per block.
 """
 
 from __future__ import annotations
