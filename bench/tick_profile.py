@@ -107,7 +107,7 @@ def p_derivative(k, thr, t0, n, out):
     x, dx = k.x, k.work[1]
     for j in range(n):
         x[L.X_VEL] += 1e-9
-        derivative(x, thr, k.p, k.g, k.a, dx)
+        derivative(x, thr, k.p, k.g, k.a, dx, k.work)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -159,7 +159,7 @@ def p_outputs(k, thr, t0, n, out):
     x = k.x
     for j in range(n):
         x[L.X_VEL] += 1e-9
-        plant_outputs(x, thr, k.p, k.g, k.a, k.b, k.p[L.P_DT])
+        plant_outputs(x, thr, k.p, k.g, k.a, k.b, k.work, k.p[L.P_DT])
         ground_contact(x, k.p, k.a, 4)
 
 

@@ -51,10 +51,10 @@ def test_owned_arrays_passed_from_python_keep_their_references_and_values():
     pl = w.plant
     x, a, b, thr = pl.x.copy(), pl.a.copy(), pl.b.copy(), np.full(4, 0.54)
     counts = [sys.getrefcount(v) for v in (x, a, b, thr, pl.p, pl.g)]
-    plant.plant_outputs(x, thr, pl.p, pl.g, a, b, 1e-3)
+    plant.plant_outputs(x, thr, pl.p, pl.g, a, b, pl.work, 1e-3)
     first = (a.copy(), b.copy())
     for _ in range(2000):
-        plant.plant_outputs(x, thr, pl.p, pl.g, a, b, 1e-3)
+        plant.plant_outputs(x, thr, pl.p, pl.g, a, b, pl.work, 1e-3)
         dynamics.hold_inputs(x, pl.p, pl.g, a)
     assert [sys.getrefcount(v) for v in (x, a, b, thr, pl.p, pl.g)] == counts
     # the same state gives the same outputs (the hub velocity it differences is its own by then)
