@@ -138,7 +138,7 @@ def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
     return t, fx, fy, fz, mx, my, mz, climb, xd, q
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
 def rotors_aero(x, p, g, a, bvx, bvy, bvz, w):
     """Every rotor's rotor.rotor_aero at state x into the lanes of w[W_ROT] (layout: quantity R of
     rotor i at R * MAX_ROTORS + i), as rotor_wrench for each rotor.
@@ -149,7 +149,11 @@ def rotors_aero(x, p, g, a, bvx, bvy, bvz, w):
     as vector instructions (all four rotors in one vsqrtpd/vdivpd on AVX2) instead of one
     dependency chain of ~4 square roots and ~8 divisions per rotor after the other; the third is
     the descent curves' knot search (rotor.descent_curve), a load at a computed index that would
-    keep a loop scalar."""
+    keep a loop scalar. Compiled once and called, not inlined: three inlined copies a tick (each
+    with its loops' scalar remainders) cost ~16 s more of the world's cold compile (46 against 30 s
+    of CPU). Every callee of the two vector loops is inlined at numba's IR level and picks by
+    selects with its operands loaded before (a call, numba's `max`/`min` among them, or a load
+    only in a branch keeps a loop scalar: LLVM's remarks, -pass-remarks-missed=loop-vectorize)."""
     n = g.shape[0]
     m = MAX_ROTORS
     for i in range(n):

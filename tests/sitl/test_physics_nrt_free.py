@@ -20,7 +20,7 @@ from sitl.sensors import clock, esc, fc_gyro, imu, loadcell, mocap, power
 from sitl.world import QUAD_HOVER_POINT, World
 
 NRT_FREE = (
-    plant.plant_outputs, dynamics.hold_inputs, dynamics.at_the_ground, dynamics.ground_contact,
+    plant.plant_outputs, dynamics.hold_inputs, dynamics.rotors_aero, dynamics.at_the_ground, dynamics.ground_contact,
     rotor.fluctuation_step, fan.fan_step, fan.fan_disc_shape, fan.fan_compose, fan.fan_set_deflection,
     plate.plate_step, plate.plate_cover, plate.plate_moving, plate.plate_placed,
     wind.wind_step, wind.wind_velocity, wind.wind_gusty, noise.take_row,
