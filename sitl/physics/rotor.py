@@ -128,7 +128,9 @@ def descent_curve(p, k, n, x):
 def descent_ratio(p, omega, climb):
     """x = V_d / v_h (0 in climb) for axial climb speed `climb` (m/s) through the air."""
     vh = hover_induced(p, omega)
-    x = -climb / vh  # (computed either way, then picked: branch-free for the rotors' vector loop)
+    # computed either way, then picked (branch-free for the rotors' vector loop); a denominator
+    # not used is 1.0, so that the readable path (NUMBA_DISABLE_JIT) does not divide by 0
+    x = -climb / (vh if vh > 1e-6 else 1.0)
     return 0.0 if (climb >= 0.0 or vh <= 1e-6) else x
 
 
@@ -248,13 +250,15 @@ def induced_velocity(p, t, climb):
     """Axial induced velocity v_i (m/s, down through the disc) of a rotor making thrust t (N) at
     axial climb speed `climb` (m/s, negative in descent): momentum theory in climb and in the
     windmill brake, the measured curve between (module docstring)."""
-    # all three branches computed, then picked (branch-free for the rotors' vector loop; a square
-    # root of a negative number in a branch not taken gives a NaN that is not picked)
+    # all three branches computed, then picked (branch-free for the rotors' vector loop); a branch
+    # not taken divides by 1.0 and takes the root of 0.0 (the readable path, NUMBA_DISABLE_JIT,
+    # would raise), a branch taken computes exactly its formula
     vh2 = t * p[P_INV_2RHOA]
     climbing = -0.5 * climb + math.sqrt(0.25 * climb * climb + vh2)
     vh = math.sqrt(vh2)
-    x = -climb / vh
-    windmill = -0.5 * climb - math.sqrt(0.25 * climb * climb - vh2)
+    x = -climb / (vh if vh2 > 0.0 else 1.0)
+    braking = 0.25 * climb * climb - vh2
+    windmill = -0.5 * climb - math.sqrt(braking if x >= 2.0 else 0.0)
     vrs = vh * (1.0 + x * (p[P_VRS] + x * (p[P_VRS + 1] + x * (p[P_VRS + 2] + x * p[P_VRS + 3]))))
     descending = windmill if x >= 2.0 else vrs
     return 0.0 if vh2 <= 0.0 else (climbing if climb >= 0.0 else descending)
@@ -267,7 +271,7 @@ def aero_torque(p, omega, t, climb, drop, ge):
     T (V_c + v_i) + P_0 over the speed (module docstring)."""
     t_oge = t / ge  # (exactly t at ge = 1)
     u = climb + induced_velocity(p, t_oge, climb) - drop
-    q = t_oge * u / omega + (p[P_KQ] - p[P_KT] * p[P_VH_GAIN]) * omega * omega
+    q = t_oge * u / (omega if omega > 1e-6 else 1.0) + (p[P_KQ] - p[P_KT] * p[P_VH_GAIN]) * omega * omega
     return 0.0 if omega <= 1e-6 else q
 
 
@@ -310,7 +314,8 @@ def rotor_loads(p, omega, climb, ux, uy, speed, drop, mean, rms, fluct, ge, eff)
     q = aero_torque(p, omega, t, climb, drop, ge)
     t *= eff
     moving = speed > 1e-9
-    dx, dy = ux / speed, uy / speed
+    s = speed if moving else 1.0  # (not 0: the readable path would raise)
+    dx, dy = ux / s, uy / s
     tilt = flapping_angle(p, omega, speed)
     hub = hub_moment(p, t, omega, speed)
     return t, q, tilt, dx if moving else ux, dy if moving else uy, hub
