@@ -3,6 +3,7 @@ through a Ray cluster of one on this machine (started and stopped here).
 
     python bench/sweep.py [--seeds N]          local processes; last line `runs_per_min=<x>`
     python bench/sweep.py --ray [--seeds N]    the same sweep through Ray
+    python bench/sweep.py --by-process ...     also the CPU of each process (sampled: approximate)
 
 A run is one controller's flight at one point and seed (a row of the table). The time is the whole
 command's wall time, start-up, table and report included, so it is what a user waits (with --ray
@@ -73,6 +74,7 @@ class ClusterCpu(threading.Thread):
         self.first: dict[int, float] = {}
         self.last: dict[int, float] = {}
         self.parent: dict[int, int] = {}
+        self.cmd: dict[int, str] = {}
         self.skip: int | None = None  # the sweep's command: its CPU is counted as a child's
         self._done = threading.Event()
         self._sample(self.first)
@@ -91,6 +93,8 @@ class ClusterCpu(threading.Thread):
         for pid, f in stats.items():
             if self._under(pid, os.getpid()):
                 into[pid] = (int(f[11]) + int(f[12])) / tick  # utime + stime
+                if pid not in self.cmd:
+                    self.cmd[pid] = _name(pid)
 
     def _under(self, pid: int, root: int) -> bool:
         while pid > 1:
@@ -110,11 +114,27 @@ class ClusterCpu(threading.Thread):
         mine = [pid for pid in self.last if pid != self.skip and not (self.skip and self._under(pid, self.skip))]
         return sum(self.last[pid] - self.first.get(pid, 0.0) for pid in mine)
 
+    def by_process(self) -> list[tuple[str, float]]:
+        """Every process's CPU seen (the sweep's own and its children's too), largest first."""
+        return sorted(((f"{self.cmd[pid]} [{pid}]", self.last[pid] - self.first.get(pid, 0.0)) for pid in self.last),
+                      key=lambda x: -x[1])
+
+
+def _name(pid: int) -> str:
+    """A process's command line, shortened to what tells it apart (a Ray worker renames itself)."""
+    try:
+        words = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace").split("\0")
+    except OSError:
+        return "?"
+    words = [w.rsplit("/", 1)[-1] if w.startswith("/") else w for w in words if w]
+    return " ".join(words)[:90]
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=3, help="seeds per point (default 3: 2 points x 2 controllers x 3 = 12 runs)")
     ap.add_argument("--ray", action="store_true", help="through a Ray cluster of one started here")
+    ap.add_argument("--by-process", action="store_true", help="also the CPU of each process, sampled every 0.2 s")
     args = ap.parse_args()
     head_s = None
     if args.ray:
@@ -128,14 +148,21 @@ def main() -> None:
             runs, wall = sweep(args.seeds, address, cluster)
             cpu = _children_cpu() - cpu0 + cluster.stop()
     else:
+        cluster = ClusterCpu() if args.by_process else None
         cpu0 = _children_cpu()
-        runs, wall = sweep(args.seeds, None)
+        runs, wall = sweep(args.seeds, None, cluster)
         cpu = _children_cpu() - cpu0
+        if cluster is not None:
+            cluster.stop()
     where = "Ray (cluster of one)" if args.ray else "local processes"
     print(f"hover-over-fan sweep, {WORKERS} workers, {where}: {runs} runs in {wall:.1f} s")
     if head_s is not None:  # a cluster already running skips this; its workers (reused for every task) start with the sweep
         print(f"the Ray head's start: {head_s:.1f} s; with it {runs / (wall + head_s) * 60:.2f} runs/min")
     print(f"CPU {cpu:.1f} s, {cpu / runs:.2f} s per run: {runs / cpu * 60 * WORKERS:.0f} runs/min on {WORKERS} free cores")
+    if args.by_process:
+        for name, seconds in cluster.by_process():
+            if seconds >= 0.05:
+                print(f"  {seconds:6.2f} s  {name}")
     print(f"runs_per_min={runs / wall * 60:.2f}")
 
 

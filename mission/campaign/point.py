@@ -22,6 +22,19 @@ def check(trial: str, settings: dict[str, float]) -> None:
     check_settings(_settings(settings), [trial])
 
 
+def problems(trial: str, items: list[tuple[str, float]]) -> list[str | None]:
+    """check()'s verdict on each setting alone, in order: None where the trial can fly with it, else
+    the problem (a sweep's spec checks every distinct value of every key in one call, on a worker)."""
+    out: list[str | None] = []
+    for key, value in items:
+        try:
+            check(trial, {key: value})
+            out.append(None)
+        except ValueError as e:
+            out.append(str(e))
+    return out
+
+
 def fly(trial: str, controllers: tuple[str, ...], seed: int, runs: int, settings: dict[str, float]) -> dict:
     """The trial's summary (summary.json's content) at this point and seed."""
     from mission.trial import run_trial

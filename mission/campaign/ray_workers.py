@@ -12,6 +12,7 @@ import socket
 import threading
 from typing import Iterator
 
+from mission.campaign import point
 from mission.campaign.runner import RunFailed, _warm, fly_task
 from mission.campaign.table import Task
 
@@ -28,6 +29,9 @@ class _Worker:
 
     def fly(self, task: Task) -> list[dict]:
         return fly_task(task)
+
+    def problems(self, trial: str, items: list[tuple[str, float]]) -> list[str | None]:
+        return point.problems(trial, items)
 
 
 def _reachable(address: str) -> None:
@@ -99,6 +103,15 @@ class Cluster:
         if self._error is not None:
             raise self._error
         return self._ray
+
+    def problems(self, trial: str, items: list[tuple[str, float]]) -> list[str | None]:
+        """spec.parse's `check` on the first actor, behind its warm-up (runner.problems does the same
+        on a local worker): this process then imports none of the simulation."""
+        ray = self.joined()
+        try:
+            return ray.get(self.actors[0].problems.remote(trial, items))
+        except ray.exceptions.RayError as e:
+            raise RunFailed(f"a Ray worker could not check the spec: {e}") from None
 
     def stop(self, wait: bool = True) -> None:
         """Stop the actors (with any run in flight) and leave the cluster, in a thread; `wait`: until

@@ -26,6 +26,7 @@ from mission import stats  # noqa: E402
 REPORT = "report"
 SEED = 0  # the bootstrap's generator: the same table always gives the same report
 ALL = "(all points)"  # the one group of a sweep without axes
+MARGIN_IN = (0.95, 0.2, 0.55, 0.45)  # a figure's left, right, bottom, top margins
 
 
 def metrics_of(df: pd.DataFrame) -> list[str]:
@@ -121,7 +122,12 @@ def _figure(axis: str, controllers: list[str], per_metric: dict[str, list[dict]]
     pairs = pairs_of(controllers)
     against = list(dict.fromkeys(b for _, b in pairs))
     cols = 1 + len(against)
-    fig, axs = plt.subplots(len(per_metric), cols, figsize=(5 * cols, 2.4 * len(per_metric)), squeeze=False, sharex=True)
+    width, height = 5 * cols, 2.4 * len(per_metric)
+    fig, axs = plt.subplots(len(per_metric), cols, figsize=(width, height), squeeze=False, sharex=True)
+    # fixed margins in inches, room for the tick labels, the metric's name and the axis's: tight_layout
+    # would draw the figure once more to measure them (~0.4 s of the ~1 s a figure costs)
+    fig.subplots_adjust(left=MARGIN_IN[0] / width, right=1 - MARGIN_IN[1] / width, bottom=MARGIN_IN[2] / height,
+                        top=1 - MARGIN_IN[3] / height, wspace=0.25, hspace=0.15)
     for k, (metric, rows) in enumerate(per_metric.items()):
         x = [r["value"] for r in rows]
         for c in controllers:
@@ -137,8 +143,7 @@ def _figure(axis: str, controllers: list[str], per_metric: dict[str, list[dict]]
                 a.legend(fontsize=7)
     for a in axs[-1]:
         a.set_xlabel(axis)
-    fig.suptitle(f"mean over seeds with 95 % bootstrap CI, against {axis}", fontsize=9)
-    fig.tight_layout()
+    fig.suptitle(f"mean over seeds with 95 % bootstrap CI, against {axis}", fontsize=9, y=1 - 0.1 / height, va="top")
     fig.savefig(path, dpi=90)
     plt.close(fig)
 

@@ -8,11 +8,13 @@ tasks cancelled); what finished is already recorded and `--resume` carries on fr
 from __future__ import annotations
 
 import contextlib
+import functools
 import multiprocessing
 import os
 import signal
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from multiprocessing import forkserver
 from typing import Callable, Iterator
 
 from tqdm import tqdm
@@ -50,31 +52,53 @@ def _worker_signals() -> None:
 ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
+@functools.cache
 def _warm() -> None:
-    """A worker's start-up before its first task: the task function's imports (this module's), the
-    compiled code loaded from numba's cache and a vehicle's set-up, as the first task would pay them:
-    a run of hover-over-fan flown as a task flies it (the timeline's checks, arming, quiet frames, the
-    analysis; mission.direct_vehicle.warm_up, a disarmed moment, leaves three functions to the first
-    task). Another trial's first task still loads its own few (seesaw-ground-effect: its plate cycle's two)."""
+    """A worker's start-up before its first task, once per process: the task function's imports
+    (this module's), the compiled code loaded from numba's cache and a vehicle's set-up, as the
+    first task would pay them: a run of hover-over-fan flown as a task flies it (the timeline's
+    checks, arming, quiet frames, the analysis; mission.direct_vehicle.warm_up, a disarmed moment,
+    leaves three functions to the first task). Another trial's first task still loads its own few
+    (seesaw-ground-effect: its plate cycle's two)."""
     point.fly("hover-over-fan", ("thrust",), 1, 1, {})
 
 
+FORK_BASE = "mission.campaign.fork_base"  # the fork server's preload: runner._warm, once for all workers
+
+
 def start_local(workers: int) -> ProcessPoolExecutor:
-    """The local worker processes, started now and warming up (`_warm`) while the parent goes on
-    (the spec's checks, the store): a spawned worker's start-up is ~3 s of CPU (bench/sweep.py)."""
+    """The local worker processes: forked, as they are needed, from a fork server started now that
+    warms up (`_warm`, mission/campaign/fork_base.py) while the parent goes on (the spec, the
+    report's imports), so that the ~2.5 s of CPU a worker's start-up costs (the imports, numba's
+    cache, a first flight; bench/sweep.py) is paid once, not once a worker, and a forked worker
+    leaves without the interpreter's teardown (~0.5 s of CPU with numba loaded). A call that needs
+    a worker (the spec's checks, `problems`) waits for the fork server's warm-up."""
     for name in ONE_THREAD:
         os.environ.setdefault(name, "1")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_signals)
-    for _ in range(workers):  # each submit starts a worker (ProcessPoolExecutor starts them on demand)
-        pool.submit(_warm)
-    return pool
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([FORK_BASE])
+    forkserver.ensure_running()  # returns at once; the first worker waits for its preload
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_worker_signals)
+
+
+def _shutdown(pool: ProcessPoolExecutor) -> None:
+    """The pool's workers, then the fork server that forked them (it holds the warm process's
+    memory, and a sweep leaves no process behind)."""
+    pool.shutdown(wait=True, cancel_futures=True)
+    forkserver._forkserver._stop()  # the stop multiprocessing's own tests use: closes its pipe, reaps it
 
 
 def stop_local(pool: ProcessPoolExecutor) -> None:
-    """Stop the workers now, warming up or not (a sweep that flies nothing: a bad spec, an --out in use)."""
+    """Stop the workers now, flying or not (a sweep that flies nothing: a bad spec, an --out in use)."""
     for p in multiprocessing.active_children():
         p.terminate()
-    pool.shutdown(wait=True, cancel_futures=True)
+    _shutdown(pool)
+
+
+def problems(pool: ProcessPoolExecutor):
+    """spec.parse's `check`: the spec's settings checked on a worker (point.problems), whose imports
+    are the ones the flights need anyway; this process then imports none of the simulation."""
+    return lambda trial, items: pool.submit(point.problems, trial, items).result()
 
 
 def _local(todo: list[Task], workers: int, pool: ProcessPoolExecutor | None = None
@@ -92,7 +116,7 @@ def _local(todo: list[Task], workers: int, pool: ProcessPoolExecutor | None = No
         if pending:  # interrupted: stop the runs in flight now rather than let them finish unseen
             for p in multiprocessing.active_children():
                 p.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
+        _shutdown(pool)
 
 
 def start_ray(workers: int, address: str):

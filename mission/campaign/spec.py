@@ -31,6 +31,7 @@ import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -187,8 +188,10 @@ def _lhs(r: _Reader, v) -> tuple[list[str], list[list[float]]]:
     return keys, [[float(x) for x in row] for row in sample]
 
 
-def parse(text: str, name: str = "spec") -> Sweep:
-    """The sweep a spec's text describes, or SpecError naming the line and key."""
+def parse(text: str, name: str = "spec", check: Callable[[str, list[tuple[str, float]]], list[str | None]] = point.problems
+          ) -> Sweep:
+    """The sweep a spec's text describes, or SpecError naming the line and key. `check`: each
+    setting's problem or None (point.problems, here or on a sweep's worker: runner.problems)."""
     try:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:  # its message carries "(at line L, column C)" when it can
@@ -235,12 +238,10 @@ def parse(text: str, name: str = "spec") -> Sweep:
         values[k] = set(vs)
     for i, k in enumerate(lhs_keys):
         values[k] = {row[i] for row in lhs_rows}
-    for k, vs in values.items():
-        for v in sorted(vs):
-            try:
-                point.check(trial, {k: v})
-            except ValueError as e:
-                raise r.error(where[k], str(e)) from None
+    items = [(k, v) for k, vs in values.items() for v in sorted(vs)]
+    for (k, _), problem in zip(items, check(trial, items)):
+        if problem is not None:
+            raise r.error(where[k], problem)
 
     points = []
     for combo in itertools.product(*grid.values()):
@@ -250,10 +251,10 @@ def parse(text: str, name: str = "spec") -> Sweep:
     return Sweep(trial, tuple(controllers), seeds, runs, (*grid, *lhs_keys), tuple(points))
 
 
-def load(path: str | Path) -> Sweep:
+def load(path: str | Path, check: Callable[[str, list[tuple[str, float]]], list[str | None]] = point.problems) -> Sweep:
     p = Path(path)
     try:
         text = p.read_text()
     except OSError as e:
         raise SpecError(f"{p}: cannot read: {e.strerror}") from None
-    return parse(text, str(p))
+    return parse(text, str(p), check)

@@ -44,9 +44,9 @@ def run(args) -> int:
     if args.allow_code_change and not args.resume:
         print("error: --allow-code-change goes with --resume", file=sys.stderr)
         return 2
-    precompile.ensure(progress=not args.quiet, quiet=True)  # quiet: its runs fly in-process; first: the spec's checks build worlds, which compiles them alone
-    # the workers start now (local processes, or the Ray cluster joined and its actors): their start-up
-    # overlaps the spec's checks; stopped if nothing flies
+    precompile.ensure(progress=not args.quiet, quiet=True)  # quiet: its runs fly in-process; first: the workers' warm-up and the spec's checks would compile each alone
+    # the workers start now (local processes, or the Ray cluster joined and its actors), and the
+    # spec's checks run on one of them (runner.problems, Cluster.problems); stopped if nothing flies
     pool = runner.start_local(args.workers) if args.ray is None else None
     cluster = runner.start_ray(args.workers, args.ray) if args.ray is not None else None
     try:
@@ -69,11 +69,17 @@ def _sweep(args, pool, cluster) -> int:
     from mission.campaign import runner, spec, version
     from mission.campaign.table import Store
 
+    # the table's and the report's imports (pandas, Matplotlib, scipy.stats: ~1.7 s of CPU) while the
+    # workers warm up and fly, not after the last run
+    threading.Thread(target=_import_report, name="report-imports", daemon=True).start()
     try:
-        sweep = spec.load(args.spec)
+        sweep = spec.load(args.spec, cluster.problems if cluster is not None else runner.problems(pool))
     except spec.SpecError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except runner.RunFailed as e:  # no Ray, no cluster: nothing to check the spec on, nothing flown
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     out = args.out or Path("results") / f"sweep-{args.spec.stem}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
     store = Store(out)
     if store.done() and not args.resume:
@@ -95,9 +101,6 @@ def _sweep(args, pool, cluster) -> int:
     def on_error(task, e):
         print(f"\nrun failed: seed {task.seed}, {dict(task.settings)}: {type(e).__name__}: {e}", file=sys.stderr)
 
-    # the table's and the report's imports (pandas, Matplotlib, scipy.stats: ~1.7 s of CPU) while the
-    # workers warm up and fly, not before the spec's checks or after the last run
-    threading.Thread(target=_import_report, name="report-imports", daemon=True).start()
     signal.signal(signal.SIGTERM, _interrupt)  # a batch system's stop is an interrupt like Ctrl-C
     # Ctrl-C too, even when started with SIGINT ignored (a non-interactive shell's background job):
     # Python then leaves it ignored, and the stop the sweep promises would never come

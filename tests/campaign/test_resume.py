@@ -50,9 +50,15 @@ def test_store_records_atomically_and_merges_only_the_tasks_asked(tmp_path):
     assert str(t.schema.field("rms_error_m").type) == "double" and t.column("rms_error_m").null_count in (0, 1)
 
 
-def _children(pid: int) -> list[int]:
-    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True).stdout
-    return [int(x) for x in out.split()]
+def _descendants(pid: int) -> list[int]:
+    """Its children and theirs (the local workers are the fork server's children, runner.start_local)."""
+    out = subprocess.run(["ps", "-e", "-o", "pid=,ppid="], capture_output=True, text=True).stdout
+    parent = {int(a): int(b) for a, b in (line.split() for line in out.splitlines())}
+    found, frontier = [], {pid}
+    while frontier:
+        frontier = {p for p, pp in parent.items() if pp in frontier}
+        found += sorted(frontier)
+    return found
 
 
 def _alive(pid: int) -> bool:
@@ -70,13 +76,13 @@ def test_interrupted_sweep_resumes_without_flying_a_finished_run_again(tmp_path,
     tasks = runner.tasks_of(spec.load(spec_path))
     out = tmp_path / "out"
     store = Store(out)
-    code, err, workers = interrupted_sweep([str(spec_path), "--out", str(out), "--workers", "2", "--quiet"], store, signum, _children)
+    code, err, workers = interrupted_sweep([str(spec_path), "--out", str(out), "--workers", "2", "--quiet"], store, signum, _descendants)
     assert code == 130, err
     assert "interrupted" in err and "--resume" in err
     deadline = time.monotonic() + 10  # guard: multiprocessing's resource tracker exits once it reads its pipe's end
     while any(_alive(p) for p in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert workers and not any(_alive(p) for p in workers)  # the workers were stopped with it
+    assert len(workers) >= 4 and not any(_alive(p) for p in workers)  # the fork server, its 2 workers, the resource tracker: stopped with it
     first = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in store.runs.glob("*.json")}
     assert 1 <= len(first) < len(tasks)
     assert not list(store.runs.glob(".*.tmp"))
