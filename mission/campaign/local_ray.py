@@ -25,6 +25,14 @@ STOP_TIMEOUT_S = 60.0
 # time at nice 15, 1.03-1.06x at nice 0, as the local workers'). This cluster's run at the sweep's
 # own priority, as local workers do, unless RAY_worker_niceness says otherwise.
 NICENESS = "RAY_worker_niceness"
+# A lean head: a real cluster (GCS, raylet, object store, the API server, workers) without what no
+# sweep uses, whose processes took ~2.5 s of CPU during a sweep (bench/sweep.py --ray --by-process):
+# the dashboard's modules, the log monitor (a sweep's driver reads no worker logs: log_to_driver off),
+# the autoscaler's monitor (a fixed cluster of one),
+# usage stats, and the metrics every worker and the raylet record and export every few seconds.
+LEAN = ("--include-dashboard=false", "--include-log-monitor=false", "--no-monitor",
+        "--disable-usage-stats")
+LEAN_ENV = {"RAY_enable_metrics_collection": "0"}
 
 
 def _free_port() -> int:
@@ -62,8 +70,8 @@ def head(num_cpus: int) -> Iterator[str]:
     with open(log_path, "w") as log:
         proc = subprocess.Popen(
             ["ray", "start", "--head", "--block", f"--port={port}", "--node-ip-address=127.0.0.1", f"--num-cpus={num_cpus}",
-             "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={folder}", "--object-store-memory=100000000"],
-            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env={NICENESS: "0", **os.environ},
+             f"--temp-dir={folder}", "--object-store-memory=100000000", *LEAN],
+            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env={NICENESS: "0", **LEAN_ENV, **os.environ},
         )
     try:
         deadline = time.monotonic() + START_TIMEOUT_S
