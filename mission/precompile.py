@@ -26,8 +26,6 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
-
 
 def _cached(src: Path, function: str) -> bool:
     """Whether numba's cache holds `function` of the source file `src`: its index file, where numba
@@ -51,6 +49,8 @@ def warm(quiet: bool = False) -> bool:
 def _world() -> None:
     """The world's tick (physics, environment, sensors: World's tare runs it) and the world's own
     parts of the frame: the FC gyro / ESC switch, the rings' visibility and the SITL's mocap checks."""
+    import numpy as np
+
     from sitl.lockstep import _visible_end  # the intakes' first callee: compiled here, not by both of them
     from sitl.mocap_accept import G_LEN, accept
     from sitl.world import World, fast_sensors_on, set_fast_sensors
@@ -89,6 +89,8 @@ def _frame() -> None:
     (deliver, deliver_fast), then the SITL's mocap input's intake (deliver_gated with its state), as
     sitl.process.build_sim's vehicle calls it: one after the other, as numba's cache index of a
     function (deliver_gated's two) is not safe to write from two processes at once."""
+    import numpy as np
+
     from flightstack.controller import FlightController
     from flightstack.params.defs import make_param_table
     from sitl.lockstep import Lockstep, deliver_gated

@@ -1,5 +1,5 @@
 """The local sweep workers' fork base: multiprocessing's fork server imports this module before it
-forks any worker (runner.start_local's preload), so every worker starts warm (runner._warm: the
+forks any worker (local_pool.start's preload), so every worker starts warm (runner._warm: the
 task function's imports, numba's cache loaded, a first flight), paid once, not once per worker.
 Nothing else imports it: importing it flies that warm-up.
 

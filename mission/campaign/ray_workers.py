@@ -1,7 +1,7 @@
 """A sweep's Ray workers: the cluster joined in a thread started before the spec's checks, and one
 actor per worker that warms up (runner._warm: the task function's imports, the numba cache, a first
 flight) as its first call, so that the warm process is the one that flies: a task is a method call on
-an actor. The local workers warm up so too (runner.start_local); plain Ray tasks could not, as Ray
+an actor. The local workers warm up so too (local_pool.start); plain Ray tasks could not, as Ray
 picks the worker process of each task.
 """
 
@@ -105,7 +105,7 @@ class Cluster:
         return self._ray
 
     def problems(self, trial: str, items: list[tuple[str, float]]) -> list[str | None]:
-        """spec.parse's `check` on the first actor, behind its warm-up (runner.problems does the same
+        """spec.parse's `check` on the first actor, behind its warm-up (local_pool.problems does the same
         on a local worker): this process then imports none of the simulation."""
         ray = self.joined()
         try:

@@ -10,16 +10,13 @@ from __future__ import annotations
 import contextlib
 import functools
 import multiprocessing
-import os
-import signal
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from multiprocessing import forkserver
 from typing import Callable, Iterator
 
 from tqdm import tqdm
 
-from mission.campaign import point, version
+from mission.campaign import local_pool, point, version
 from mission.campaign.table import Store, Task, rows
 from mission.campaign.spec import Sweep
 
@@ -38,20 +35,6 @@ class RunFailed(RuntimeError):
     """The sweep cannot run at all (no Ray, no cluster): nothing was flown."""
 
 
-def _worker_signals() -> None:
-    # Ctrl-C reaches the whole process group: the parent alone handles it and stops the workers
-    # (SIGTERM, whose default action they keep: spawned, they inherit none of the parent's handlers;
-    # one raising KeyboardInterrupt would let the pool's worker loop catch it and carry on)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-# One thread per worker for the numeric libraries, as Ray gives its 1-CPU tasks: with one worker per
-# core, OpenBLAS's own thread pool per worker oversubscribes the cores (bench/sweep.py, 2 workers
-# on the shared 2-core machine: 6.3 runs/min without, 7.9 with). The libraries read it when they
-# load, so the workers are spawned fresh with it in their environment, not forked from this process.
-ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
 @functools.cache
 def _warm() -> None:
     """A worker's start-up before its first task, once per process: the task function's imports
@@ -63,47 +46,9 @@ def _warm() -> None:
     point.fly("hover-over-fan", ("thrust",), 1, 1, {})
 
 
-FORK_BASE = "mission.campaign.fork_base"  # the fork server's preload: runner._warm, once for all workers
-
-
-def start_local(workers: int) -> ProcessPoolExecutor:
-    """The local worker processes: forked, as they are needed, from a fork server started now that
-    warms up (`_warm`, mission/campaign/fork_base.py) while the parent goes on (the spec, the
-    report's imports), so that the ~2.5 s of CPU a worker's start-up costs (the imports, numba's
-    cache, a first flight; bench/sweep.py) is paid once, not once a worker, and a forked worker
-    leaves without the interpreter's teardown (~0.5 s of CPU with numba loaded). A call that needs
-    a worker (the spec's checks, `problems`) waits for the fork server's warm-up."""
-    for name in ONE_THREAD:
-        os.environ.setdefault(name, "1")
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload([FORK_BASE])
-    forkserver.ensure_running()  # returns at once; the first worker waits for its preload
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_worker_signals)
-
-
-def _shutdown(pool: ProcessPoolExecutor) -> None:
-    """The pool's workers, then the fork server that forked them (it holds the warm process's
-    memory, and a sweep leaves no process behind)."""
-    pool.shutdown(wait=True, cancel_futures=True)
-    forkserver._forkserver._stop()  # the stop multiprocessing's own tests use: closes its pipe, reaps it
-
-
-def stop_local(pool: ProcessPoolExecutor) -> None:
-    """Stop the workers now, flying or not (a sweep that flies nothing: a bad spec, an --out in use)."""
-    for p in multiprocessing.active_children():
-        p.terminate()
-    _shutdown(pool)
-
-
-def problems(pool: ProcessPoolExecutor):
-    """spec.parse's `check`: the spec's settings checked on a worker (point.problems), whose imports
-    are the ones the flights need anyway; this process then imports none of the simulation."""
-    return lambda trial, items: pool.submit(point.problems, trial, items).result()
-
-
 def _local(todo: list[Task], workers: int, pool: ProcessPoolExecutor | None = None
            ) -> Iterator[tuple[Task, list[dict] | BaseException]]:
-    pool = pool or start_local(workers)
+    pool = pool or local_pool.start(workers)
     pending: dict = {}
     try:
         pending = {pool.submit(fly_task, t): t for t in todo}
@@ -116,12 +61,12 @@ def _local(todo: list[Task], workers: int, pool: ProcessPoolExecutor | None = No
         if pending:  # interrupted: stop the runs in flight now rather than let them finish unseen
             for p in multiprocessing.active_children():
                 p.terminate()
-        _shutdown(pool)
+        local_pool.shutdown(pool)
 
 
 def start_ray(workers: int, address: str):
     """The Ray cluster joined and its `workers` actors started and warming up (`_warm`), in a thread,
-    while the parent goes on (the spec's checks, the store), as start_local's workers do."""
+    while the parent goes on (the spec's checks, the store), as local_pool.start's workers do."""
     from mission.campaign.ray_workers import Cluster
 
     return Cluster(workers, address)
@@ -131,7 +76,7 @@ def run(tasks: list[Task], store: Store, workers: int, ray_address: str | None =
         on_error: Callable[[Task, BaseException], None] = lambda t, e: None,
         pool: ProcessPoolExecutor | None = None, cluster=None) -> int:
     """Fly every task not yet recorded; the number that failed (each reported through on_error).
-    `pool`: local workers already started (start_local), used and shut down here; `cluster`: Ray's
+    `pool`: local workers already started (local_pool.start), used and shut down here; `cluster`: Ray's
     (start_ray), used and stopped (its stop() waits for that; started here without one)."""
     store.clean()
     done = store.done()

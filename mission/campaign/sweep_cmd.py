@@ -36,7 +36,7 @@ def run(args) -> int:
         print(f"error: {why}", file=sys.stderr)
         return 1
     from mission import precompile
-    from mission.campaign import runner
+    from mission.campaign import local_pool
 
     if args.resume and args.out is None:
         print("error: --resume needs the --out folder of the sweep to carry on", file=sys.stderr)
@@ -45,15 +45,18 @@ def run(args) -> int:
         print("error: --allow-code-change goes with --resume", file=sys.stderr)
         return 2
     precompile.ensure(progress=not args.quiet, quiet=True)  # quiet: its runs fly in-process; first: the workers' warm-up and the spec's checks would compile each alone
-    # the workers start now (local processes, or the Ray cluster joined and its actors), and the
-    # spec's checks run on one of them (runner.problems, Cluster.problems); stopped if nothing flies
-    pool = runner.start_local(args.workers) if args.ray is None else None
+    # the workers start now, before this process's own imports (local: the fork server's warm-up; Ray:
+    # the cluster joined and its actors), and the spec's checks run on one of them
+    # (local_pool.problems, Cluster.problems); stopped if nothing flies
+    pool = local_pool.start(args.workers) if args.ray is None else None
+    from mission.campaign import runner
+
     cluster = runner.start_ray(args.workers, args.ray) if args.ray is not None else None
     try:
         return _sweep(args, pool, cluster)
     finally:  # after a sweep, its workers are gone already
         if pool is not None:
-            runner.stop_local(pool)
+            local_pool.stop(pool)
         if cluster is not None:
             cluster.stop()
 
@@ -66,14 +69,14 @@ def _import_report() -> None:
 
 
 def _sweep(args, pool, cluster) -> int:
-    from mission.campaign import runner, spec, version
+    from mission.campaign import local_pool, runner, spec, version
     from mission.campaign.table import Store
 
     # the table's and the report's imports (pandas, Matplotlib, scipy.stats: ~1.7 s of CPU) while the
     # workers warm up and fly, not after the last run
     threading.Thread(target=_import_report, name="report-imports", daemon=True).start()
     try:
-        sweep = spec.load(args.spec, cluster.problems if cluster is not None else runner.problems(pool))
+        sweep = spec.load(args.spec, cluster.problems if cluster is not None else local_pool.problems(pool))
     except spec.SpecError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -1,4 +1,4 @@
-"""A local sweep's workers are forked from one warm fork server (runner.start_local,
+"""A local sweep's workers are forked from one warm fork server (local_pool.start,
 mission/campaign/fork_base.py) and reused for every task: what a worker flies equals what a fresh
 process flies, bit for bit, whatever it flew before; stopping the workers stops the fork server too.
 The spec's checks run on a worker, so the sweep's own process imports none of the simulation."""
@@ -9,7 +9,7 @@ import subprocess
 import sys
 import textwrap
 
-from mission.campaign import runner
+from mission.campaign import local_pool, runner
 from mission.campaign.table import Task
 
 TASKS = [Task("seesaw-ground-effect", ("thrust",), seed, 1, (("plate.geometry.gap_below_rotor", gap),))
@@ -23,14 +23,14 @@ def _children(pid: int) -> list[int]:
 
 def test_a_forked_worker_reused_for_several_tasks_flies_what_a_fresh_process_flies():
     first, second = TASKS
-    pool = runner.start_local(1)  # one worker: the calls run in it, in order
+    pool = local_pool.start(1)  # one worker: the calls run in it, in order
     try:
         worker, server = pool.submit(os.getpid).result(), pool.submit(os.getppid).result()
         assert server != os.getpid() and server in _children(os.getpid())  # forked by this process's fork server
         assert _children(server) == [worker]
         flown = [pool.submit(runner.fly_task, t).result() for t in (first, second, first)]
     finally:
-        runner.stop_local(pool)
+        local_pool.stop(pool)
     assert server not in _children(os.getpid()) and not os.path.exists(f"/proc/{server}")  # stopped and reaped
     fresh = [runner.fly_task(t) for t in (first, second)]
     assert json.dumps(flown) == json.dumps([fresh[0], fresh[1], fresh[0]])  # every float to the bit

@@ -51,7 +51,7 @@ def test_store_records_atomically_and_merges_only_the_tasks_asked(tmp_path):
 
 
 def _descendants(pid: int) -> list[int]:
-    """Its children and theirs (the local workers are the fork server's children, runner.start_local)."""
+    """Its children and theirs (the local workers are the fork server's children, local_pool.start)."""
     out = subprocess.run(["ps", "-e", "-o", "pid=,ppid="], capture_output=True, text=True).stdout
     parent = {int(a): int(b) for a, b in (line.split() for line in out.splitlines())}
     found, frontier = [], {pid}

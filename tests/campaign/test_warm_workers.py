@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from mission.campaign import local_ray, runner, spec
+from mission.campaign import local_pool, local_ray, runner, spec
 from mission.campaign.table import Store, Task
 
 SPEC = 'trial = "hover-over-fan"\ncontrollers = ["thrust"]\nseeds = {seeds}\n[axes]\n"fan.jet.test_speed" = [4.5]\n'
@@ -32,11 +32,11 @@ def probe(monkeypatch):
 
 
 def test_a_local_worker_flies_its_first_task_warm(probe):
-    pool = runner.start_local(1)  # one worker: the calls below run in it, after its warm-up, in order
+    pool = local_pool.start(1)  # one worker: the calls below run in it, after its warm-up, in order
     try:
         rows, added = pool.submit(probe._fly_counted, _tasks(1)[0]).result()
     finally:
-        runner.stop_local(pool)
+        local_pool.stop(pool)
     assert len(rows) == 1 and added == []
 
 
