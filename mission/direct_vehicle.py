@@ -170,6 +170,9 @@ class DirectVehicle:
         if q is None or self._asked or self._last_beat is None or t < self._retry_us:
             self._frame()
             return
+        if t - self._last_beat >= GCS_BEAT_US:  # a heartbeat is no request: its frame may fly quiet (a text it queues
+            self._last_beat = t  # leaves the endpoint not silent, and QuietFrames.run then flies none)
+            self.sim.commander.on_gcs_heartbeat(t)
         from sitl.quiet import STOP_AFTER_LOOP, STOP_IN_FRAME, _frames_before
 
         m, code = q.run(min(_frames_before(end_us, t), _frames_before(self._last_beat + GCS_BEAT_US, t)))
