@@ -27,6 +27,7 @@ REPORT = "report"
 SEED = 0  # the bootstrap's generator: the same table always gives the same report
 ALL = "(all points)"  # the one group of a sweep without axes
 MARGIN_IN = (0.95, 0.2, 0.55, 0.45)  # a figure's left, right, bottom, top margins
+TICKS = 4  # at most this many intervals between ticks per axis
 
 
 def metrics_of(df: pd.DataFrame) -> list[str]:
@@ -143,6 +144,11 @@ def _figure(axis: str, controllers: list[str], per_metric: dict[str, list[dict]]
                 a.legend(fontsize=7)
     for a in axs[-1]:
         a.set_xlabel(axis)
+    for a in axs.flat:  # each tick is an object drawn and laid out: ~60 % of a figure's time with the default ~7
+        a.locator_params(nbins=TICKS)
+    values = sorted({r["value"] for rows in per_metric.values() for r in rows})
+    if len(values) <= TICKS + 1:  # a grid axis's few values: ticked where the sweep flew
+        axs[-1, 0].set_xticks(values)
     fig.suptitle(f"mean over seeds with 95 % bootstrap CI, against {axis}", fontsize=9, y=1 - 0.1 / height, va="top")
     fig.savefig(path, dpi=90)
     plt.close(fig)
