@@ -8,16 +8,15 @@ tasks cancelled); what finished is already recorded and `--resume` carries on fr
 from __future__ import annotations
 
 import contextlib
+import functools
 import multiprocessing
-import os
-import signal
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Callable, Iterator
 
 from tqdm import tqdm
 
-from mission.campaign import point, version
+from mission.campaign import local_pool, point, version
 from mission.campaign.table import Store, Task, rows
 from mission.campaign.spec import Sweep
 
@@ -36,50 +35,20 @@ class RunFailed(RuntimeError):
     """The sweep cannot run at all (no Ray, no cluster): nothing was flown."""
 
 
-def _worker_signals() -> None:
-    # Ctrl-C reaches the whole process group: the parent alone handles it and stops the workers
-    # (SIGTERM, whose default action they keep: spawned, they inherit none of the parent's handlers;
-    # one raising KeyboardInterrupt would let the pool's worker loop catch it and carry on)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-# One thread per worker for the numeric libraries, as Ray gives its 1-CPU tasks: with one worker per
-# core, OpenBLAS's own thread pool per worker oversubscribes the cores (bench/sweep.py, 2 workers
-# on the shared 2-core machine: 6.3 runs/min without, 7.9 with). The libraries read it when they
-# load, so the workers are spawned fresh with it in their environment, not forked from this process.
-ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
+@functools.cache
 def _warm() -> None:
-    """A worker's start-up before its first task: the task function's imports (this module's), the
-    compiled code loaded from numba's cache and a vehicle's set-up, as the first task would pay them:
-    a run of hover-over-fan flown as a task flies it (the timeline's checks, arming, quiet frames, the
-    analysis; mission.direct_vehicle.warm_up, a disarmed moment, leaves three functions to the first
-    task). Another trial's first task still loads its own few (seesaw-ground-effect: its plate cycle's two)."""
+    """A worker's start-up before its first task, once per process: the task function's imports
+    (this module's), the compiled code loaded from numba's cache and a vehicle's set-up, as the
+    first task would pay them: a run of hover-over-fan flown as a task flies it (the timeline's
+    checks, arming, quiet frames, the analysis; mission.direct_vehicle.warm_up, a disarmed moment,
+    leaves three functions to the first task). Another trial's first task still loads its own few
+    (seesaw-ground-effect: its plate cycle's two)."""
     point.fly("hover-over-fan", ("thrust",), 1, 1, {})
-
-
-def start_local(workers: int) -> ProcessPoolExecutor:
-    """The local worker processes, started now and warming up (`_warm`) while the parent goes on
-    (the spec's checks, the store): a spawned worker's start-up is ~3 s of CPU (bench/sweep.py)."""
-    for name in ONE_THREAD:
-        os.environ.setdefault(name, "1")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_signals)
-    for _ in range(workers):  # each submit starts a worker (ProcessPoolExecutor starts them on demand)
-        pool.submit(_warm)
-    return pool
-
-
-def stop_local(pool: ProcessPoolExecutor) -> None:
-    """Stop the workers now, warming up or not (a sweep that flies nothing: a bad spec, an --out in use)."""
-    for p in multiprocessing.active_children():
-        p.terminate()
-    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _local(todo: list[Task], workers: int, pool: ProcessPoolExecutor | None = None
            ) -> Iterator[tuple[Task, list[dict] | BaseException]]:
-    pool = pool or start_local(workers)
+    pool = pool or local_pool.start(workers)
     pending: dict = {}
     try:
         pending = {pool.submit(fly_task, t): t for t in todo}
@@ -92,12 +61,12 @@ def _local(todo: list[Task], workers: int, pool: ProcessPoolExecutor | None = No
         if pending:  # interrupted: stop the runs in flight now rather than let them finish unseen
             for p in multiprocessing.active_children():
                 p.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
+        local_pool.shutdown(pool)
 
 
 def start_ray(workers: int, address: str):
     """The Ray cluster joined and its `workers` actors started and warming up (`_warm`), in a thread,
-    while the parent goes on (the spec's checks, the store), as start_local's workers do."""
+    while the parent goes on (the spec's checks, the store), as local_pool.start's workers do."""
     from mission.campaign.ray_workers import Cluster
 
     return Cluster(workers, address)
@@ -107,7 +76,7 @@ def run(tasks: list[Task], store: Store, workers: int, ray_address: str | None =
         on_error: Callable[[Task, BaseException], None] = lambda t, e: None,
         pool: ProcessPoolExecutor | None = None, cluster=None) -> int:
     """Fly every task not yet recorded; the number that failed (each reported through on_error).
-    `pool`: local workers already started (start_local), used and shut down here; `cluster`: Ray's
+    `pool`: local workers already started (local_pool.start), used and shut down here; `cluster`: Ray's
     (start_ray), used and stopped (its stop() waits for that; started here without one)."""
     store.clean()
     done = store.done()
