@@ -64,11 +64,8 @@ def check(settings: Settings, trials: list[str]) -> None:
     """Refuse what any of the named trials' runs would refuse: a parameter the script drives, a value
     the parameter table or the world's files refuse, or a fan schedule / plate cycle the trial's
     timeline cannot follow (mission.script, mission.analysis)."""
-    from flightstack.params import ParamError
     from mission import analysis, protocols, script
     from sitl.config import ConfigError
-    from sitl.process import make_params
-    from sitl.world import World
 
     for trial in trials:
         p = protocols.get(trial)
@@ -76,12 +73,20 @@ def check(settings: Settings, trials: list[str]) -> None:
         for name in settings.params:
             if name in driven:
                 raise SettingsError(f"--set {name}: the trial script sets it itself")
-        try:
-            make_params(p.vehicle).update(settings.params)
-        except ParamError as e:
-            raise SettingsError(f"--set for {trial} ({p.vehicle}): {e}") from None
+        # the vehicle's table and the World only for a change to check: importing them (sitl.process,
+        # sitl.world: ~1.5 s) held up a trial with no --set before its vehicles started
+        if settings.params:
+            from flightstack.params import ParamError
+            from sitl.process import make_params
+
+            try:
+                make_params(p.vehicle).update(settings.params)
+            except ParamError as e:
+                raise SettingsError(f"--set for {trial} ({p.vehicle}): {e}") from None
         try:
             if settings.world:  # the world's own files are checked in its tests: only changes need a build
+                from sitl.world import World
+
                 World(p.vehicle, seed=0, lock_level=p.lock_level, overrides=settings.world)
             timeline = p.with_world(settings.world)
             script.check_timeline(timeline)
