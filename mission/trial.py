@@ -18,6 +18,7 @@ from __future__ import annotations
 import multiprocessing
 import queue as queues
 import tempfile
+import threading
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,8 +78,23 @@ def _worker(job: Job, done) -> Record:
     return fly_job(job, lambda k: done.put(1))
 
 
-def fly_jobs(jobs: list[Job], workers: int, progress: bool = True) -> list[Record]:
-    """Every job's record, in job order; a progress bar counts finished runs."""
+def _prefetch_report() -> None:
+    """Import what the report after the jobs needs (scipy.stats, matplotlib: ~2 s, which the
+    analysis and figures waited for on one core while the other idled) in a thread while the
+    workers fly: the parent's main thread only waits for them meanwhile. (At the lowest priority it
+    starved behind other processes on a busy machine and then held the import's lock.)"""
+
+    def run() -> None:
+        from mission import plots, report, stats  # noqa: F401
+
+        stats._scipy_stats()
+
+    threading.Thread(target=run, name="prefetch-report", daemon=True).start()
+
+
+def fly_jobs(jobs: list[Job], workers: int, progress: bool = True, prefetch: bool = False) -> list[Record]:
+    """Every job's record, in job order; a progress bar counts finished runs. `prefetch`: the
+    report's modules are imported while the workers fly (`_prefetch_report`)."""
     with tqdm(total=sum(j.runs for j in jobs), unit="run", disable=not progress, desc="trial") as bar:
         if workers <= 1:
             return [fly_job(j, lambda k: bar.update(1)) for j in jobs]
@@ -88,6 +104,8 @@ def fly_jobs(jobs: list[Job], workers: int, progress: bool = True) -> list[Recor
             order = sorted(range(len(jobs)), key=lambda i: -jobs[i].protocol.run_s * jobs[i].runs)
             submitted = {i: pool.submit(_worker, jobs[i], done) for i in order}
             futures = [submitted[i] for i in range(len(jobs))]
+            if prefetch:  # after the submits: no worker is forked while the thread imports
+                _prefetch_report()
             while not all(f.done() for f in futures):
                 try:
                     done.get(timeout=0.2)
@@ -119,7 +137,7 @@ def run_trials(names: list[str], modes: list[str], runs: int | None, seed: int, 
             {"TFB_OUT_MIN": commands[n], "TFB_OUT_MAX": commands[n]} if n in commands else None, mocap)
         for n, p in chosen.items() for m in (p.modes or modes)
     ]
-    records = fly_jobs(jobs, workers, progress)
+    records = fly_jobs(jobs, workers, progress, prefetch=bool(folders))
     results = {}
     for name, protocol in chosen.items():
         recs = {j.mode: r for j, r in zip(jobs, records) if j.trial == name}
