@@ -6,6 +6,10 @@ cost. `pack(msg, mav)` builds the packet pymavlink's `msg.pack(mav)` would, byte
 payload packer, MAVLink 2's trailing-zero trim, header, the checksum with the message's CRC extra),
 for the messages in FIELDS, with the checksum computed by binascii; a signing link and every other
 message are packed by pymavlink (tests/mavlink/test_codec.py holds the two to the byte).
+The vehicle's telemetry builders give the hot messages as (class, wire-order values) payloads
+(flightstack/mavlink/telemetry.py `payloads`), which `pack_values` packs without the message object
+pymavlink would build and `pack` take apart again; `message` makes that object where one is needed
+(a signing link, a REQUEST_MESSAGE answer).
 """
 
 from __future__ import annotations
@@ -40,6 +44,11 @@ FIELDS = {
     # the in-process mocap's 120 Hz samples, packed for the vehicle's tlog (Endpoint.feed_mocap)
     mav.MAVLink_att_pos_mocap_message: lambda m: (m.time_usec, *m.q[:4], m.x, m.y, m.z, *m.covariance[:21]),
 }
+
+
+def message(kind, values):
+    """The pymavlink message of class `kind` (no array fields) from its payload values in wire order."""
+    return kind(**dict(zip(kind.ordered_fieldnames, values)))
 
 
 def pack(msg, link) -> bytes:

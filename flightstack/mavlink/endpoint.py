@@ -203,6 +203,15 @@ class Endpoint:
         if self.tlog is not None:
             self._log(buf if buf is not None else codec.pack(msg, self._log_mav))
 
+    def _broadcast_values(self, kind, values) -> None:
+        """`broadcast` of a hot message given as its payload (TelemetryBuilder.payloads)."""
+        buf = None
+        for link in self.links:
+            sent = link.send_values(kind, values)
+            buf = buf or sent
+        if self.tlog is not None:
+            self._log(buf if buf is not None else codec.pack_values(kind, values, self._log_mav))
+
     def _log(self, buf: bytes) -> None:
         if self.tlog is not None:
             self.tlog.add(self.t_us, bytes(buf))
@@ -271,8 +280,13 @@ class Endpoint:
             b.frame_state = state if state is not None else self.fc.state
             try:
                 for name in due:
-                    for m in b.build(name, t_us):
-                        self.broadcast(m)
+                    payloads = b.payloads(name, t_us)
+                    if payloads is None:
+                        for m in b.build(name, t_us):
+                            self.broadcast(m)
+                    else:
+                        for kind, values in payloads:
+                            self._broadcast_values(kind, values)
             finally:
                 b.frame_state = None
         if flush:

@@ -85,7 +85,15 @@ class Link:
 
     def send(self, msg) -> bytes:
         """Pack and queue for the next `flush`; returns the packet as sent (for the tlog)."""
-        buf = codec.pack(msg, self.conn.mav)
+        return self._queue(codec.pack(msg, self.conn.mav))
+
+    def send_values(self, kind, values) -> bytes:
+        """`send` of the hot message of class `kind` with these payload values in wire order
+        (codec.FIELDS), packed without a message object unless the link signs."""
+        m = self.conn.mav
+        return self._queue(codec.message(kind, values).pack(m) if m.signing.sign_outgoing else codec.pack_values(kind, values, m))
+
+    def _queue(self, buf: bytes) -> bytes:
         self.conn.mav.seq = (self.conn.mav.seq + 1) % 256
         if self._out_bytes + len(buf) > MAX_DATAGRAM:
             self._full.append(b"".join(self._out))

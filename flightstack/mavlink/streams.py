@@ -49,6 +49,7 @@ class Streams:
         self.interval_us = dict(DEFAULT_INTERVAL_US)
         self._next_us = {name: 0 for name in self.interval_us}
         self._first_us = 0  # no stream is due before this (due's loop skipped on most frames)
+        self._on = self._streaming()  # (name, interval) of the streams on, in interval_us's order
 
     def knows(self, name: str) -> bool:
         return name in DEFAULT_INTERVAL_US
@@ -64,6 +65,7 @@ class Streams:
         else:
             raise ValueError(f"interval {interval_us!r} us: expected -1, 0 or (0, {MAX_INTERVAL_US}]")
         interval = self.interval_us[name]
+        self._on = self._streaming()
         # on the interval's own grid of simulated time, so the stamps a stream carries do not depend
         # on when (in wall-clock terms) a ground station asked for it
         self._next_us[name] = -(-t_us // interval) * interval if interval else t_us
@@ -80,19 +82,24 @@ class Streams:
         for name in names:
             self.set_interval(name, int(1e6 / rate_hz) if on and rate_hz > 0 else -1, t_us)
 
+    def _streaming(self) -> list[tuple[str, int]]:
+        return [(name, interval) for name, interval in self.interval_us.items() if interval]
+
     def due(self, t_us: int) -> list[str]:
         if t_us < self._first_us:
             return []
         out = []
         first = None
-        for name, interval in self.interval_us.items():
-            if not interval:
-                continue
-            if t_us >= self._next_us[name]:
+        next_us = self._next_us
+        for name, interval in self._on:  # every frame at 100 Hz: the streams off are not looked at
+            nxt = next_us[name]
+            if t_us >= nxt:
                 out.append(name)
-                nxt = self._next_us[name] + interval
-                self._next_us[name] = nxt if nxt > t_us else t_us + interval
-            if first is None or self._next_us[name] < first:
-                first = self._next_us[name]
+                nxt += interval
+                if nxt <= t_us:
+                    nxt = t_us + interval
+                next_us[name] = nxt
+            if first is None or nxt < first:
+                first = nxt
         self._first_us = first if first is not None else t_us + MAX_INTERVAL_US
         return out

@@ -10,6 +10,7 @@ SET_MESSAGE_INTERVAL(251).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -20,6 +21,7 @@ from flightstack import __version__
 from flightstack.commander.commander import Commander
 from flightstack.commander.modes import RIG_VEHICLES, Mode
 from flightstack.health import fence
+from flightstack.mavlink import codec
 from flightstack.mavlink.rc import RcInput
 from flightstack.mavlink.telemetry_params import ROTOR_SETS
 from flightstack.types import PowerSample, Vec3
@@ -71,6 +73,16 @@ def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, 
             cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 
 
+_IGNORE_ACCEL = (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
+                 | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
+_NVF = mav.MAVLink_named_value_float_message
+
+
+@functools.cache
+def _name(prefix: str, rotor: int) -> bytes:
+    return f"{prefix}{rotor}".encode()
+
+
 def _i16(v: float) -> int:
     return int(max(-32767, min(32767, round(v))))
 
@@ -92,22 +104,37 @@ class TelemetryBuilder:
         self._builders = {
             "HEARTBEAT": self.heartbeat, "SYS_STATUS": self.sys_status, "BATTERY_STATUS": self.battery_status,
             "EXTENDED_SYS_STATE": self.extended_sys_state, "ATTITUDE": self.attitude,
-            "ATTITUDE_QUATERNION": self.attitude_quaternion, "LOCAL_POSITION_NED": self.local_position_ned,
+            "ATTITUDE_QUATERNION": self.attitude_quaternion,
             "GLOBAL_POSITION_INT": self.global_position_int, "VFR_HUD": self.vfr_hud,
-            "MISSION_CURRENT": self.mission_current, "POSITION_TARGET_LOCAL_NED": self.position_target,
+            "MISSION_CURRENT": self.mission_current,
             "HOME_POSITION": self.home_position, "AUTOPILOT_VERSION": self.autopilot_version,
-            "NAMED_VALUE_FLOAT": self.rotor_values, "GPS_RAW_INT": self.gps_raw_int,
+            "GPS_RAW_INT": self.gps_raw_int,
             "EKF_STATUS_REPORT": self.ekf_status_report, "SERVO_OUTPUT_RAW": self.servo_output_raw,
             "RC_CHANNELS": self.rc.rc_channels, "FENCE_STATUS": self.fence_status,
         }
+        # the hot messages (codec.FIELDS) as payloads: (message class, values in wire order)
+        self._payloads = {
+            "ATTITUDE": self.attitude, "LOCAL_POSITION_NED": self.local_position_ned,
+            "NAMED_VALUE_FLOAT": self.rotor_values, "POSITION_TARGET_LOCAL_NED": self.position_target,
+        }
 
     def can_build(self, name: str) -> bool:
-        return name in self._builders
+        return name in self._builders or name in self._payloads
 
     def build(self, name: str, t_us: int) -> list:
         """The message(s) for `name` now (a list: per-rotor telemetry is several messages)."""
+        payloads = self._payloads.get(name)
+        if payloads is not None:
+            return [codec.message(kind, values) for kind, values in payloads(t_us)]
         out = self._builders[name](t_us)
         return out if isinstance(out, list) else [out]
+
+    def payloads(self, name: str, t_us: int) -> list | None:
+        """`build`'s messages for a hot one as (message class, payload values in wire order), which
+        codec.pack_values packs without a message object (a hundred a simulated second each); None
+        for the others."""
+        payloads = self._payloads.get(name)
+        return None if payloads is None else payloads(t_us)
 
     def _state(self):
         s = self.frame_state
@@ -190,9 +217,9 @@ class TelemetryBuilder:
             return mav.MAV_LANDED_STATE_LANDING
         return mav.MAV_LANDED_STATE_IN_AIR
 
-    def attitude(self, t_us: int):
+    def attitude(self, t_us: int) -> list:
         s = self._state()
-        return mav.MAVLink_attitude_message(t_us // 1000, s.roll, s.pitch, s.yaw, *s.rates)
+        return [(mav.MAVLink_attitude_message, (t_us // 1000, s.roll, s.pitch, s.yaw, *s.rates))]
 
     def attitude_quaternion(self, t_us: int):
         s = self._state()
@@ -200,9 +227,9 @@ class TelemetryBuilder:
             t_us // 1000, *euler_to_quat(s.roll, s.pitch, s.yaw), *s.rates, [0.0, 0.0, 0.0, 0.0]
         )
 
-    def local_position_ned(self, t_us: int):
+    def local_position_ned(self, t_us: int) -> list:
         s = self._state()
-        return mav.MAVLink_local_position_ned_message(t_us // 1000, *s.position, *s.velocity)
+        return [(mav.MAVLink_local_position_ned_message, (t_us // 1000, *s.position, *s.velocity))]
 
     def global_position_int(self, t_us: int):
         s = self._state()
@@ -261,15 +288,12 @@ class TelemetryBuilder:
         pwm += [0] * (16 - len(pwm))
         return mav.MAVLink_servo_output_raw_message(t_us & 0xFFFFFFFF, 0, *pwm)
 
-    def position_target(self, t_us: int):
+    def position_target(self, t_us: int) -> list:
         sp = self.cmd.setpoint
-        ignore_accel = (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
-                        | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
         if sp is None:
             return []
-        return mav.MAVLink_position_target_local_ned_message(
-            t_us // 1000, mav.MAV_FRAME_LOCAL_NED, ignore_accel, *sp.position, *sp.velocity, 0.0, 0.0, 0.0, sp.yaw, 0.0
-        )
+        return [(mav.MAVLink_position_target_local_ned_message,
+                 (t_us // 1000, *sp.position, *sp.velocity, 0.0, 0.0, 0.0, sp.yaw, 0.0, _IGNORE_ACCEL, mav.MAV_FRAME_LOCAL_NED))]
 
     def home_position(self, t_us: int):
         home = self.cmd.home
@@ -292,6 +316,5 @@ class TelemetryBuilder:
         out = []
         for bit, (prefix, values) in enumerate(zip(ROTOR_SETS, (r.measured, r.target, r.command))):
             if chosen >> bit & 1:
-                out.extend(mav.MAVLink_named_value_float_message(ms, f"{prefix}{i}".encode(), float(v))
-                           for i, v in enumerate(values))
+                out.extend((_NVF, (ms, float(v), _name(prefix, i))) for i, v in enumerate(values))
         return out

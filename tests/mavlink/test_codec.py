@@ -49,3 +49,20 @@ def test_other_messages_and_signed_links_are_pymavlinks():
     att = mav.MAVLink_attitude_message(1, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
     packet = codec.pack(att, signed)
     assert packet == att.pack(ref) and packet[2] & mav.MAVLINK_IFLAG_SIGNED
+
+
+def test_a_payload_is_the_message_it_stands_for():
+    """codec.message rebuilds pymavlink's message from wire-order values (the telemetry builders'
+    payloads); pack_values packs those values to that message's own packet."""
+    rng = random.Random(11)
+    for k in range(100):
+        v = [rng.uniform(-5, 5) for _ in range(6)]
+        t = rng.randrange(0, 2**32)
+        for msg in (mav.MAVLink_attitude_message(t, *v), mav.MAVLink_local_position_ned_message(t, *v),
+                    mav.MAVLink_named_value_float_message(t, f"MOT{k % 8}".encode(), v[0]),
+                    mav.MAVLink_position_target_local_ned_message(t, 1 + k % 3, rng.randrange(1 << 12), *v, *v[:3], v[4], v[5])):
+            kind = type(msg)
+            values = codec.FIELDS[kind](msg)
+            rebuilt = codec.message(kind, values)
+            assert rebuilt.to_dict() == msg.to_dict()
+            assert codec.pack_values(kind, values, _link(k)) == msg.pack(_link(k))
