@@ -46,6 +46,10 @@ RECV_BUFFER_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 # 8 MB it may hold; an echo every 0.5 s is ~100 small messages a wall second at 50x.
 ACK_LEAD_S = 5.0
 ACK_EVERY_US = 500_000
+# the vehicle designs its failed-rotor LQR tables at start (28 small Riccati solves): OpenBLAS's
+# thread pool made them ~1.3 s of CPU and up to 2.4 s wall on a shared 2-core machine, one thread
+# 0.6 s (the same bits: 6 x 6 matrices are below OpenBLAS's threading sizes); a user's own setting wins
+CHILD_ENV = {"OPENBLAS_NUM_THREADS": "1"}
 STARTUP_TIMEOUT_S = 120.0  # guard: the first start compiles (or loads) the numba cache
 STEP_TIMEOUT_S = 300.0  # guard for any one wait on simulated time
 
@@ -166,7 +170,7 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, worl
         "--mavlink", f"udpout:127.0.0.1:{port}", "--log-dir", log_dir,
         "--param", f"{script.HOLD}={script.ARM_AT_US * 1e-6:g}", "--param", f"SIM_ACK_LEAD={ACK_LEAD_S:g}",
         *world.cli(), *(["--lock-level"] if protocol.lock_level else []), *(chain[0] if chain else ()))
-    proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr)
+    proc = subprocess.Popen(cmd, env={**CHILD_ENV, **env}, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr)
     bridge = None
     if chain:  # its once-a-second report (rate, latency, drops) beside the vehicle's logs
         Path(log_dir).mkdir(parents=True, exist_ok=True)
