@@ -38,6 +38,8 @@ def test_key_is_the_one_mavproxy_makes_from_the_passphrase():
 def test_vehicle_signs_and_refuses_unsigned(signed_vehicle, gcs):
     hb = gcs.wait("HEARTBEAT")
     assert hb.get_msgbuf()[2] & MAV.MAVLINK_IFLAG_SIGNED  # the vehicle signs what it sends
+    for name in ("ATTITUDE", "LOCAL_POSITION_NED", "NAMED_VALUE_FLOAT"):  # the hot telemetry too (codec's payloads)
+        assert gcs.wait(name).get_msgbuf()[2] & MAV.MAVLINK_IFLAG_SIGNED
     gcs.conn.write(_param_set(gcs, 0.0))  # unsigned: refused
     gcs.conn.setup_signing(key_from_passphrase("wrong"), sign_outgoing=True)
     gcs.conn.write(_param_set(gcs, 0.0))  # wrong key: refused
