@@ -77,11 +77,11 @@ class Protocol:
     @cached_property
     def limit_deg(self) -> float | None:
         """The rig's mechanical deflection stop (from its parameter file); None in free flight."""
+        if self.flight:
+            return None
         from sitl.physics import layout
         from sitl.physics.vehicle import load_vehicle
 
-        if self.flight:
-            return None
         return math.degrees(load_vehicle(self.vehicle).params[layout.P_STOP])
 
     @property
