@@ -149,7 +149,7 @@ class GroundStation:
                     resend()
                 self._ack(again=True)
                 heard = now
-            batch = self._receive(min(deadline - now, 0.2))
+            batch = self._receive(min(deadline - now, 0.2), linger=resend is None)
             self._check_whole(what)
             if not batch:
                 continue
@@ -164,8 +164,10 @@ class GroundStation:
                     self._queue.extendleft(reversed(batch[i + 1:]))  # the rest, for the next wait
                     return m
 
-    def _receive(self, timeout: float) -> list:
-        """The messages received and not yet handled, waiting up to `timeout` s for one; [] if none came."""
+    def _receive(self, timeout: float, linger: bool = True) -> list:
+        """The messages received and not yet handled, waiting up to `timeout` s for one; [] if none
+        came. `linger` False: read what woke the station at once (a wait for an answer: a vehicle
+        holding its clock sends it alone, and the 5 ms were most of each of a trial's round trips)."""
         if self._decoder is None:
             m = self.conn.recv_match(blocking=True, timeout=timeout)
             return [] if m is None else [m]
@@ -174,7 +176,8 @@ class GroundStation:
                 # a vehicle many times faster than real time sends a datagram every few hundred us:
                 # woken for each one, the station spent more on waking than on decoding; a few ms
                 # later it reads a burst in one go (the socket buffer holds seconds of it)
-                time.sleep(LINGER_S)
+                if linger:
+                    time.sleep(LINGER_S)
                 self._read()
         batch = list(self._queue)
         self._queue.clear()

@@ -80,3 +80,32 @@ def test_the_station_echoes_the_vehicle_time_it_has_read_once_it_has_advanced_ac
         # the first wait after connecting echoes 0; then each wait's first turn echoes the time read
         # once it is 200 ms past the last echo: 150 is not, 300 is, 400 is not, 700 is
         assert echoes() == [0, 300_000, 700_000]
+
+
+def test_a_wait_for_an_answer_reads_it_at_once_a_wait_on_telemetry_lingers(monkeypatch):
+    """Woken by the socket, a wait on telemetry sleeps LINGER_S to read the burst behind it; a wait
+    for the answer to a request (one it would resend) reads at once: a held vehicle sends it alone."""
+    import threading
+
+    import mission.gcs as gcs
+
+    naps = []
+    monkeypatch.setattr(gcs.time, "sleep", naps.append)
+    gs = GroundStation.open("udpin:127.0.0.1:0")
+    vehicle = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
+    answer = MAV.MAVLink_param_value_message(b"SIM_HOLD_AT", 10.0, MAV.MAV_PARAM_TYPE_REAL32, 300, 7)
+    att = MAV.MAVLink_attitude_message(10, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+
+        def later(msg):  # arrives while the station waits in select (threading's timer: no time.sleep)
+            threading.Timer(0.05, lambda: tx.sendto(msg.pack(vehicle), gs.conn.port.getsockname())).start()
+
+        try:
+            got = gs.wait(lambda m: m.get_type() == "PARAM_VALUE", 5.0, "the echo", resend=lambda: later(answer))
+            naps.append("|")
+            later(att)
+            got2 = gs.wait(lambda m: m.get_type() == "ATTITUDE", 5.0, "an attitude")
+        finally:
+            gs.close()
+    assert got.param_value == 10.0 and got2.time_boot_ms == 10
+    assert naps == ["|", gcs.LINGER_S]
