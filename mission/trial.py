@@ -78,7 +78,7 @@ def _worker(job: Job, done) -> Record:
     return fly_job(job, lambda k: done.put(1))
 
 
-def _prefetch_report() -> None:
+def _prefetch_report() -> threading.Thread:
     """Import what the report after the jobs needs (scipy.stats, matplotlib: ~2 s, which the
     analysis and figures waited for on one core while the other idled) in a thread while the
     workers fly: the parent's main thread only waits for them meanwhile. (At the lowest priority it
@@ -89,7 +89,9 @@ def _prefetch_report() -> None:
 
         stats._scipy_stats()
 
-    threading.Thread(target=run, name="prefetch-report", daemon=True).start()
+    thread = threading.Thread(target=run, name="prefetch-report", daemon=True)
+    thread.start()
+    return thread
 
 
 def fly_jobs(jobs: list[Job], workers: int, progress: bool = True, prefetch: bool = False) -> list[Record]:
@@ -104,17 +106,22 @@ def fly_jobs(jobs: list[Job], workers: int, progress: bool = True, prefetch: boo
             order = sorted(range(len(jobs)), key=lambda i: -jobs[i].protocol.run_s * jobs[i].runs)
             submitted = {i: pool.submit(_worker, jobs[i], done) for i in order}
             futures = [submitted[i] for i in range(len(jobs))]
-            if prefetch:  # after the submits: no worker is forked while the thread imports
-                _prefetch_report()
-            while not all(f.done() for f in futures):
-                try:
-                    done.get(timeout=0.2)
-                    bar.update(1)
-                except queues.Empty:
-                    pass
-            while not done.empty():
-                bar.update(done.get())
-            return [f.result() for f in futures]
+            # after the submits: no worker is forked while the thread imports; joined however the
+            # jobs end, so no import is left half done when a failed trial's process exits
+            prefetching = _prefetch_report() if prefetch else None
+            try:
+                while not all(f.done() for f in futures):
+                    try:
+                        done.get(timeout=0.2)
+                        bar.update(1)
+                    except queues.Empty:
+                        pass
+                while not done.empty():
+                    bar.update(done.get())
+                return [f.result() for f in futures]
+            finally:
+                if prefetching is not None:
+                    prefetching.join()
 
 
 def run_trials(names: list[str], modes: list[str], runs: int | None, seed: int, out: Callable[[str], Path] | None,
