@@ -35,6 +35,9 @@ class WireLink:
         self.queued.append(buf)
         return buf
 
+    def send_values(self, kind, values):  # a hot message as its payload (links.Link.send_values)
+        return self.send(codec.message(kind, values))
+
     def flush(self):
         """A frame's packets as one datagram, decoded as the trial's ground station decodes it."""
         for m in self.decoder.datagram(b"".join(self.queued)):

@@ -37,6 +37,9 @@ class CountingLink:
                 self.sent[msg.name[:3]] += 1
         return codec.pack(msg, self.link)
 
+    def send_values(self, kind, values):  # a hot message as its payload (Link.send_values)
+        return self.send(codec.message(kind, values))
+
     def flush(self):
         pass
 
