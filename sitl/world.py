@@ -73,13 +73,13 @@ from numba import njit
 from numba import types as nbtypes
 from numba.experimental import structref
 
-from flightstack.types import EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PowerSample, Quat, Vec3
+from flightstack.types import EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PowerSample, Quat, Vec3, fast_maker
 from flightstack.bundle import bundle_maker, bundle_type
-from sitl.borrowed import borrowed
+from sitl.borrowed import NO_NRT, borrowed
 from sitl.config import ConfigError
 from sitl.environment import FAN_PLACEMENTS
 from sitl.environment.fan import S_BEND_ROTOR, S_LEVEL, Fan, fan_compose, fan_disc_shape, fan_set_deflection, fan_step, load_fan_params
-from sitl.environment.noise import take_row
+from sitl.environment.noise import PCG_WORDS, refill_rows, take_row
 from sitl.environment.plate import S_Z_GROUND, S_Z_TOP, Plate, load_plate_params, plate_cover, plate_moving, plate_placed, plate_step
 from sitl.environment.wind import Wind, load_wind_params, wind_gusty, wind_step, wind_velocity
 from sitl.fastmath import FASTMATH
@@ -285,6 +285,39 @@ def set_fast_sensors(kernel, on, t_us):
         stop_clock(k.esc_s)
 
 
+@njit(cache=True, **NO_NRT)
+def _refill_if_due(noise, state, pcg, slot):
+    if 2 * state[0] >= noise.shape[0]:
+        refill_rows(noise, state, pcg, slot)
+
+
+@njit(cache=True)
+def refill_noise(kernel, pcg):
+    """World.sync's noise refills in one compiled call: every block (World._noise's order, its
+    PCG64 state in pcg[i]) at least half used is refilled (sitl.environment.noise.refill_rows).
+    Returns -1, or the index of a block that overran (more rows used than it holds: nothing is
+    refilled then, and NoiseBlock.check reports it)."""
+    k = kernel
+    blocks = ((k.vrs_noise, k.vrs_state), (k.fan_n, k.fan_s), (k.wind_n, k.wind_s), (k.lc_n, k.lc_s),
+              (k.imu_n, k.imu_s), (k.moc_n, k.moc_s), (k.pow_n, k.pow_s), (k.gyr_n, k.gyr_s), (k.esc_n, k.esc_s))
+    for i in range(len(blocks)):
+        noise, state = blocks[i]
+        if state[0] > noise.shape[0]:
+            return i
+    # one call a block, not a loop over the tuple: indexed by a loop variable, the tuple's arrays
+    # were reloaded from memory on every draw (2x the draws' cost)
+    _refill_if_due(k.vrs_noise, k.vrs_state, pcg, 0)
+    _refill_if_due(k.fan_n, k.fan_s, pcg, 1)
+    _refill_if_due(k.wind_n, k.wind_s, pcg, 2)
+    _refill_if_due(k.lc_n, k.lc_s, pcg, 3)
+    _refill_if_due(k.imu_n, k.imu_s, pcg, 4)
+    _refill_if_due(k.moc_n, k.moc_s, pcg, 5)
+    _refill_if_due(k.pow_n, k.pow_s, pcg, 6)
+    _refill_if_due(k.gyr_n, k.gyr_s, pcg, 7)
+    _refill_if_due(k.esc_n, k.esc_s, pcg, 8)
+    return -1
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def run_ticks(kernel, throttle, t_us, n_ticks, loadcell_out):
     """n_ticks world ticks at constant throttle from t_us (the plant alone)."""
@@ -308,6 +341,9 @@ class Truth:
     rotor_thrust: tuple[float, ...]  # N, positive up
     bus_voltage: float  # V
     bus_current: float  # A
+
+
+_make_truth = fast_maker(Truth)
 
 
 def _unread(sensor) -> int:
@@ -391,7 +427,10 @@ class World:
         # (block, state whose [0] is the block's cursor), see sitl.environment.noise
         self._noise = [(pl.vrs, pl.vrs_state)] + [
             (m.noise, m.state) for m in (self.fan, self.wind, self.loadcells, self.imu, self.mocap, self.power, self.fc_gyro, self.esc)
-        ]
+        ]  # refill_noise's order
+        self._pcg = np.zeros((len(self._noise), PCG_WORDS), dtype=np.uint64)  # the blocks' PCG64 states
+        for i, (block, _) in enumerate(self._noise):  # every model has drawn its construction-time values
+            block.use_stream(self._pcg, i)
         self._delivered = {"imu": self.imu, "mocap": self.mocap, "power": self.power, "fc_gyro": self.fc_gyro,
                            "esc": self.esc}
         self._pending: dict[str, list[np.ndarray]] = {name: [] for name in self._delivered}  # drained row blocks
@@ -454,9 +493,10 @@ class World:
         Refilling only half-used blocks keeps the per-frame cost low; the rows a model sees do not
         depend on when its block is refilled.
         """
-        for block, state in self._noise:
-            if 2 * state[0] >= block.rows:
-                block.refill(state)
+        bad = refill_noise(self.kernel, self._pcg)
+        if bad >= 0:
+            block, state = self._noise[bad]
+            block.check(state)  # raises: the overrun
         # samples wait in their sensor's ring until polled; a ring half full is drained into the
         # pending list so that it never overruns when nobody polls (the plant alone); as raw rows
         # in one copy, made samples only if polled (the FC gyro and ESC rows the plant alone
@@ -511,7 +551,7 @@ class World:
         n = self.n_rotors
         s = x.tolist()  # the state as Python floats in one call (a float() per element cost ~6x more)
         # by position (t_us, position, velocity, q, roll, pitch, yaw, rates, rotor speed and thrust, bus)
-        return Truth(self.t_us, tuple(s[L.X_POS : L.X_POS + 3]), tuple(s[L.X_VEL : L.X_VEL + 3]),
+        return _make_truth(self.t_us, tuple(s[L.X_POS : L.X_POS + 3]), tuple(s[L.X_VEL : L.X_VEL + 3]),
                      tuple(s[L.X_Q : L.X_Q + 4]), float(roll), float(pitch), float(yaw),
                      tuple(s[L.X_RATE : L.X_RATE + 3]), tuple(s[L.X_OMEGA : L.X_OMEGA + n]),
                      tuple(a[:, L.A_THRUST].tolist()), float(b[L.B_VOLT]), float(b[L.B_CURR]))  # fmt: skip
@@ -531,7 +571,7 @@ class World:
         if rotor_speed is not None:
             x[L.X_OMEGA : L.X_OMEGA + self.n_rotors] = rotor_speed
         pl = self.plant
-        plant_outputs(x, pl.throttle, pl.p, pl.g, pl.a, pl.b, 0.0)  # no finite-difference kick
+        plant_outputs(x, pl.throttle, pl.p, pl.g, pl.a, pl.b, pl.work, 0.0)  # no finite-difference kick
         self._fan_shape[L.MAX_ROTORS] = 0.0  # the held disc averages were of the old pose
         for name, sensor in self._delivered.items():  # samples measured before are not of this pose
             sensor.delivery.discard()
