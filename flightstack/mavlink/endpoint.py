@@ -196,21 +196,22 @@ class Endpoint:
         self._send(msg, self.links)
 
     def _send(self, msg, links: list[Link]) -> None:
-        buf = None
-        for link in links:
-            sent = link.send(msg)
-            buf = buf or sent
-        if self.tlog is not None:
-            self._log(buf if buf is not None else codec.pack(msg, self._log_mav))
+        self._out(links, lambda link: link.send(msg), lambda: codec.pack(msg, self._log_mav))
 
     def _broadcast_values(self, kind, values) -> None:
         """`broadcast` of a hot message given as its payload (TelemetryBuilder.payloads)."""
+        self._out(self.links, lambda link: link.send_values(kind, values),
+                  lambda: codec.pack_values(kind, values, self._log_mav))
+
+    def _out(self, links: list[Link], send: Callable, pack: Callable[[], bytes]) -> None:
+        """`send` on each link, and the packet as the first link sent it to the tlog (`pack`ed
+        for it alone without a link)."""
         buf = None
-        for link in self.links:
-            sent = link.send_values(kind, values)
+        for link in links:
+            sent = send(link)
             buf = buf or sent
         if self.tlog is not None:
-            self._log(buf if buf is not None else codec.pack_values(kind, values, self._log_mav))
+            self._log(buf if buf is not None else pack())
 
     def _log(self, buf: bytes) -> None:
         if self.tlog is not None:
