@@ -2,7 +2,7 @@
 
 numba checks a cached function against its own file only (mtime and size): when a compiled callee
 in another file changes, or a module constant the function froze at its compile, the caller's
-cache stays and runs the old code (e.g. rotor.py's formulas inlined in dynamics.rotors_aero). So at
+cache stays and runs the old code (e.g. rotor.py's formulas in dynamics.rotor_wrench). So at
 the first import of flightstack, every compiled source (a project file that imports numba, and
 every project module those import, transitively) is compared with a stamp next to the caches;
 when one changed, every cached function of the project is dropped and compiles again at its first

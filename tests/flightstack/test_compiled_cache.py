@@ -109,7 +109,7 @@ def test_the_projects_compiled_sources_are_the_compiled_path_and_what_it_imports
     base = Path(flightstack.__file__).resolve().parents[1]
     found = {str(p.relative_to(base)) for p in cc.compiled_sources(cc._sources(
         [base / name for name in cc.PACKAGES]))}
-    # the world's rotor formulas (inlined into dynamics.rotors_aero), its layout constants, the
+    # the world's rotor formulas (inlined into dynamics.rotor_wrench), its layout constants, the
     # controller's laws and the frame that composes them
     for path in ("sitl/physics/rotor.py", "sitl/physics/dynamics.py", "sitl/physics/layout.py",
                  "sitl/world.py", "sitl/lockstep.py", "flightstack/frame.py", "flightstack/controller.py"):
