@@ -151,12 +151,16 @@ class DirectVehicle:
         self.close()
 
     # -- time ------------------------------------------------------------------------------------
+    def _beat(self, t: int) -> None:
+        """The ground station's heartbeat, every GCS_BEAT_US of simulated time from the first frame."""
+        if self._last_beat is None or t - self._last_beat >= GCS_BEAT_US:
+            self._last_beat = t
+            self.sim.commander.on_gcs_heartbeat(t)
+
     def _frame(self) -> None:
         sim = self.sim
         t = sim.world.t_us  # the lockstep's clock
-        if self._last_beat is None or t - self._last_beat >= GCS_BEAT_US:
-            self._last_beat = t
-            sim.commander.on_gcs_heartbeat(t)
+        self._beat(t)
         if sim.held:
             raise GcsError(f"the simulation is held (SIM_HOLD_AT={sim.params['SIM_HOLD_AT']:g} s) at {t * 1e-6:.2f} s")
         sim.step()
@@ -170,9 +174,8 @@ class DirectVehicle:
         if q is None or self._asked or self._last_beat is None or t < self._retry_us:
             self._frame()
             return
-        if t - self._last_beat >= GCS_BEAT_US:  # a heartbeat is no request: its frame may fly quiet (a text it queues
-            self._last_beat = t  # leaves the endpoint not silent, and QuietFrames.run then flies none)
-            self.sim.commander.on_gcs_heartbeat(t)
+        self._beat(t)  # a heartbeat is no request: its frame may fly quiet (a text it queues leaves the
+        # endpoint not silent, and QuietFrames.run then flies none)
         from sitl.quiet import STOP_AFTER_LOOP, STOP_IN_FRAME, _frames_before
 
         m, code = q.run(min(_frames_before(end_us, t), _frames_before(self._last_beat + GCS_BEAT_US, t)))

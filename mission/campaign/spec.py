@@ -191,7 +191,8 @@ def _lhs(r: _Reader, v) -> tuple[list[str], list[list[float]]]:
 def parse(text: str, name: str = "spec", check: Callable[[str, list[tuple[str, float]]], list[str | None]] = point.problems
           ) -> Sweep:
     """The sweep a spec's text describes, or SpecError naming the line and key. `check`: each
-    setting's problem or None (point.problems, here or on a sweep's worker: runner.problems)."""
+    setting's problem or None (point.problems, here or on a sweep's worker: local_pool.problems,
+    ray_workers.Cluster.problems)."""
     try:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:  # its message carries "(at line L, column C)" when it can
