@@ -1,0 +1,110 @@
+"""A seed gives the same bits whatever compiled first (sitl/local_copies.py).
+
+numba links a copy of each callee into every caller's library; with the tick's fast-math licence
+the copies may differ in their last bits, and numba's JIT binds each weak copy process-wide to the
+first one loaded. The simdrotor branch's trial changed when plant.py alone was recompiled against
+cached callees (docs/architecture.md "Speed"). Here three processes, each with its own numba cache
+folder, fly the same seeded world: one compiling everything (each callee before its callers), one
+recompiling the tick's files (sitl/world.py, sitl/physics/plant.py) against the cached callees,
+one loading everything from the cache (each caller's library before its callees'); their states
+and samples must be equal bit for bit, and the compiled libraries must hold their callees' copies
+as local symbols (what makes the binding independent of the load order).
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import shutil
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+import pytest
+
+pytestmark = pytest.mark.skipif(numba.config.DISABLE_JIT, reason="compiled path only")
+
+# the child: 1.5 s of the quad in the fan with gusts, throttle steps (climb, descent, asymmetric);
+# prints the hex of every state, aux and bus array and every sensor sample after each 10 ms frame
+CHILD = """
+import hashlib
+import numpy as np
+from sitl.world import QUAD_HOVER_POINT, World
+w = World("quad", seed=11)
+w.set_fan_throttle(100.0)
+w.set_wind(2.0, 45.0, 0.5)
+w.place(QUAD_HOVER_POINT, 1350.0)
+h = hashlib.sha256()
+for thr in ([0.535] * 4, [0.25] * 4, [0.8, 0.5, 0.8, 0.5], [0.535] * 4):
+    for _ in range(40):
+        w.advance(10, np.array(thr))
+        pl = w.plant
+        for a in (pl.x, pl.a, pl.b, w.fan.state, w.wind.state):
+            h.update(np.ascontiguousarray(a).tobytes())
+        for s in (*w.poll_imu(), *w.poll_mocap(), *w.poll_power(), *w.poll_loadcell()):
+            h.update(repr(s).encode())
+print(h.hexdigest())
+"""
+
+# the tick's own files: their caches dropped, the rest kept
+TICK_FILES = ("world.", "plant.")
+
+
+def _fly(cache: Path) -> str:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return out.stdout.strip().splitlines()[-1]
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory) -> tuple[Path, str]:
+    """A cache compiled from nothing (callees first) and the hash its process flew."""
+    cache = tmp_path_factory.mktemp("fresh-cache")
+    return cache, _fly(cache)
+
+
+def _function_bindings(obj: bytes) -> dict[str, int]:
+    """Symbol name -> ELF binding (0 local, 1 global, 2 weak) of the functions of an ELF64 object."""
+    shoff, = struct.unpack_from("<Q", obj, 0x28)
+    shentsize, shnum = struct.unpack_from("<HH", obj, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", obj, shoff + k * shentsize) for k in range(shnum)]
+    out = {}
+    for _name, kind, _flags, _addr, offset, size, link, _info, _align, entsize in sections:
+        if kind != 2:  # SHT_SYMTAB
+            continue
+        strtab = sections[link][4]
+        for k in range(size // entsize):
+            st_name, st_info = struct.unpack_from("<IB", obj, offset + k * entsize)
+            if st_info & 0xF == 2:  # STT_FUNC
+                end = obj.index(b"\0", strtab + st_name)
+                out[obj[strtab + st_name : end].decode()] = st_info >> 4
+    return out
+
+
+def test_the_tick_holds_its_callees_as_local_copies(fresh):
+    cache, _ = fresh
+    (index,) = cache.glob("sitl_*/world.world_tick-*.1.nbc")
+    name, kind, (obj, _bitcode) = pickle.loads(index.read_bytes())[0]
+    assert kind == "object"
+    bindings = _function_bindings(obj)
+    callees = {s: b for s, b in bindings.items() if "world_tick" not in s}
+    assert any("rotor" in s or "hold_inputs" in s for s in callees)  # the physics is linked in
+    assert {s for s, b in callees.items() if b != 0} == set()  # none weak or global: nothing to rebind
+    assert any(b == 1 for s, b in bindings.items() if "world_tick" in s)  # its own entry exported
+
+
+def test_the_same_bits_whatever_compiled_first(fresh, tmp_path):
+    cache, compiled = fresh
+    partial = tmp_path / "partial"
+    shutil.copytree(cache, partial)
+    dropped = [p for p in partial.glob("*/*") if p.name.startswith(TICK_FILES)]
+    assert dropped
+    for p in dropped:
+        p.unlink()
+    recompiled = _fly(partial)
+    loaded = _fly(cache)
+    assert recompiled == compiled
+    assert loaded == compiled
