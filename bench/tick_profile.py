@@ -33,7 +33,7 @@ from sitl.environment.wind import wind_gusty, wind_step, wind_velocity
 from sitl.lockstep import Lockstep
 from sitl.fastmath import FASTMATH
 from sitl.physics import layout as L
-from sitl.physics.dynamics import derivative, ground_contact, hold_inputs, midpoint_step, rotor_wrench
+from sitl.physics.dynamics import derivative, ground_contact, hold_inputs, lane_force, midpoint_step, rotors_aero
 from sitl.physics.motor import bus_voltage, motor_current, rotor_accel
 from sitl.physics.plant import plant_outputs, plant_tick
 from sitl.physics.quaternion import rotate_inverse
@@ -107,20 +107,21 @@ def p_derivative(k, thr, t0, n, out):
     x, dx = k.x, k.work[1]
     for j in range(n):
         x[L.X_VEL] += 1e-9
-        derivative(x, thr, k.p, k.g, k.a, dx)
+        derivative(x, thr, k.p, k.g, k.a, dx, k.work)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def p_aero(k, thr, t0, n, out):
-    """rotor_wrench (thrust with descent/VRS shape, translational lift, H-force, hub moment, torque) x n_rotors."""
-    x, p, g, a = k.x, k.p, k.g, k.a
+    """rotors_aero (thrust with descent/VRS shape, translational lift, H-force, hub moment, torque), all rotors."""
+    x, p, g, a, w = k.x, k.p, k.g, k.a, k.work
     s = 0.0
     for j in range(n):
         x[L.X_VEL] += 1e-9
         bvx, bvy, bvz = rotate_inverse(x, L.X_Q, x[L.X_VEL], x[L.X_VEL + 1], x[L.X_VEL + 2])
+        rotors_aero(x, p, g, a, bvx, bvy, bvz, w)
         for i in range(g.shape[0]):
-            r = rotor_wrench(x, p, g, a, i, bvx, bvy, bvz)
-            s += r[1] + r[4] + r[9]
+            r = lane_force(g, w, i)
+            s += r[0] + r[3] + w[L.W_ROT, L.R_Q * L.MAX_ROTORS + i]
     out[0] = s
 
 
@@ -159,7 +160,7 @@ def p_outputs(k, thr, t0, n, out):
     x = k.x
     for j in range(n):
         x[L.X_VEL] += 1e-9
-        plant_outputs(x, thr, k.p, k.g, k.a, k.b, k.p[L.P_DT])
+        plant_outputs(x, thr, k.p, k.g, k.a, k.b, k.work, k.p[L.P_DT])
         ground_contact(x, k.p, k.a, 4)
 
 
@@ -270,7 +271,7 @@ def main() -> None:
         ("  plant tick (fluct, hold, midpoint, contact, outputs)", p_plant, 10),
         ("    midpoint step (2 derivatives)", p_midpoint, 10),
         ("      derivative (one)", p_derivative, 20),
-        ("        rotor aero x4 (wrench)", p_aero, 30),
+        ("        rotor aero x4 (rotors_aero)", p_aero, 30),
         ("        motor electrics x4", p_motor, 30),
         ("    band-pass fluctuation x4", p_fluct, 10),
         ("    hold inputs (air body, ground effect) x4", p_hold, 20),

@@ -8,7 +8,7 @@ its arrays as such views and the tick pays none of those atomics. The view keeps
 `parent` (the numpy object), so boxing it back to Python gives that numpy array itself.
 
 The tick's callees that take arrays only (no allocation, no array returned or kept: the fan, plate,
-wind and noise-row functions, the samplers and their clock helpers, hold_inputs, plant_outputs,
+wind and noise-row functions, the samplers and their clock helpers, hold_inputs, rotors_aero, plant_outputs,
 ground contact, the fluctuation) are compiled with numba's `_nrt=False` (`NO_NRT`): no NRT_incref/NRT_decref
 call is emitted for their arguments and views at all, where a NULL meminfo still cost a call and a
 spill of the floating-point registers around it (~10 % of the world tick). Their arguments are

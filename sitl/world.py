@@ -571,7 +571,7 @@ class World:
         if rotor_speed is not None:
             x[L.X_OMEGA : L.X_OMEGA + self.n_rotors] = rotor_speed
         pl = self.plant
-        plant_outputs(x, pl.throttle, pl.p, pl.g, pl.a, pl.b, 0.0)  # no finite-difference kick
+        plant_outputs(x, pl.throttle, pl.p, pl.g, pl.a, pl.b, pl.work, 0.0)  # no finite-difference kick
         self._fan_shape[L.MAX_ROTORS] = 0.0  # the held disc averages were of the old pose
         for name, sensor in self._delivered.items():  # samples measured before are not of this pose
             sensor.delivery.discard()

@@ -38,6 +38,7 @@ from sitl.physics.layout import (
     G_EFF,
     G_SPIN,
     G_X,
+    MAX_ROTORS,
     NX,
     P_CONTACT_H,
     P_COULOMB,
@@ -61,6 +62,25 @@ from sitl.physics.layout import (
     P_STOP_K,
     P_VISC,
     P_YAW_DRAG,
+    R_CLIMB,
+    R_DIR,
+    R_DROP,
+    R_EFF,
+    R_FLUCT,
+    R_GE,
+    R_HUB,
+    R_MEAN,
+    R_OMEGA,
+    R_Q,
+    R_RMS,
+    R_SPEED,
+    R_T,
+    R_TILT,
+    R_UX,
+    R_XD,
+    W_DX,
+    W_ROT,
+    W_XM,
     X_OMEGA,
     X_POS,
     X_Q,
@@ -69,13 +89,42 @@ from sitl.physics.layout import (
 )
 from sitl.physics.motor import bus_voltage, motor_current, rotor_accel
 from sitl.physics.quaternion import normalise, rotate, rotate_inverse
-from sitl.physics.rotor import aero_torque, covered_ground_effect, descent_ratio, flapping_angle, hub_moment, thrust, translational_inflow_drop
+from sitl.physics.rotor import covered_ground_effect, mean_ratio, rms_ratio, rotor_aero, rotor_inflow_state, rotor_loads
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def rotor_inflow(x, g, a, i, bvx, bvy, bvz):
+    """Rotor i's speed (rad/s), the hub's axial climb speed and in-plane velocity through the air
+    (m/s, body) at state x, (bvx, bvy, bvz) the body velocity in body axes, with the air velocity
+    held in aux (hold_inputs): (omega, climb, ux, uy)."""
+    rx, ry, rz = g[i, G_X], g[i, G_X + 1], g[i, G_X + 2]
+    px, py, pz = x[X_RATE], x[X_RATE + 1], x[X_RATE + 2]
+    vx = bvx + py * rz - pz * ry  # hub velocity, body: v + Omega x r
+    vy = bvy + pz * rx - px * rz
+    vz = bvz + px * ry - py * rx
+    wx, wy, wz = a[i, A_AIRB], a[i, A_AIRB + 1], a[i, A_AIRB + 2]
+    return x[X_OMEGA + i], wz - vz, vx - wx, vy - wy  # climb relative to the air along the rotor axis
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def rotor_force(g, i, t, tilt, ux, uy, hub):
+    """Force (N) and moment (N m, about the body origin, without the motor reaction) in body FRD of
+    rotor i with thrust t, tilt `tilt` away from the relative wind's in-plane direction (ux, uy)
+    and hub moment `hub` (rotor.rotor_aero)."""
+    rx, ry, rz = g[i, G_X], g[i, G_X + 1], g[i, G_X + 2]
+    s, c = tilt, 1.0 - 0.5 * tilt * tilt  # small-angle tilt (tilt <= P_FLAP_MAX)
+    fx, fy, fz = -t * s * ux, -t * s * uy, -t * c  # thrust tilted away from the relative wind: H-force
+    mx = ry * fz - rz * fy - hub * uy  # hub moment about (u x up) = (-uy, ux, 0): nose-up into a headwind
+    my = rz * fx - rx * fz + hub * ux
+    mz = rx * fy - ry * fx
+    return fx, fy, fz, mx, my, mz
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
-    """Rotor i's aerodynamics at state x, (bvx, bvy, bvz) the body velocity in body axes, with the
-    air velocity and ground effect held in aux (hold_inputs).
+    """Rotor i's aerodynamics at state x alone (the tick takes all rotors at once: rotors_aero),
+    (bvx, bvy, bvz) the body velocity in body axes, with the air velocity and ground effect held in
+    aux (hold_inputs).
 
     Returns (thrust, fx, fy, fz, mx, my, mz, climb, x, q): force (N) and moment (N m, about the
     body origin, without the motor reaction) in body FRD, the hub's axial climb speed through the
@@ -83,32 +132,71 @@ def rotor_wrench(x, p, g, a, i, bvx, bvy, bvz):
     torque about the rotor axis (N m, rotor.aero_torque; a chipped propeller's, G_EFF, kept the
     intact one's).
     """
-    omega = x[X_OMEGA + i]
-    rx, ry, rz = g[i, G_X], g[i, G_X + 1], g[i, G_X + 2]
-    px, py, pz = x[X_RATE], x[X_RATE + 1], x[X_RATE + 2]
-    vx = bvx + py * rz - pz * ry  # hub velocity, body: v + Omega x r
-    vy = bvy + pz * rx - px * rz
-    vz = bvz + px * ry - py * rx
-    wx, wy, wz = a[i, A_AIRB], a[i, A_AIRB + 1], a[i, A_AIRB + 2]
-    climb = wz - vz  # hub climb speed relative to the air along the rotor axis
-    ux, uy = vx - wx, vy - wy  # in-plane hub velocity through the air
-    speed = math.sqrt(ux * ux + uy * uy)
-    xd = descent_ratio(p, omega, climb)
-    drop = translational_inflow_drop(p, omega, speed)
-    t = thrust(p, omega, climb, xd, drop, a[i, A_FLUCT], a[i, A_GE])
-    q = aero_torque(p, omega, t, climb, drop, a[i, A_GE])
-    t *= g[i, G_EFF]
-    if speed > 1e-9:
-        ux /= speed
-        uy /= speed
-    tilt = flapping_angle(p, omega, speed)
-    s, c = tilt, 1.0 - 0.5 * tilt * tilt  # small-angle tilt (tilt <= P_FLAP_MAX)
-    fx, fy, fz = -t * s * ux, -t * s * uy, -t * c  # thrust tilted away from the relative wind: H-force
-    hub = hub_moment(p, t, omega, speed)  # about (u x up) = (-uy, ux, 0): nose-up into a headwind
-    mx = ry * fz - rz * fy - hub * uy
-    my = rz * fx - rx * fz + hub * ux
-    mz = rx * fy - ry * fx
+    omega, climb, ux, uy = rotor_inflow(x, g, a, i, bvx, bvy, bvz)
+    t, q, xd, tilt, dx, dy, hub = rotor_aero(p, omega, climb, ux, uy, a[i, A_FLUCT], a[i, A_GE], g[i, G_EFF])
+    fx, fy, fz, mx, my, mz = rotor_force(g, i, t, tilt, dx, dy, hub)
     return t, fx, fy, fz, mx, my, mz, climb, xd, q
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
+def rotors_aero(x, p, g, a, bvx, bvy, bvz, w):
+    """Every rotor's rotor.rotor_aero at state x into the lanes of w[W_ROT] (layout: quantity R of
+    rotor i at R * MAX_ROTORS + i), as rotor_wrench for each rotor.
+
+    Four loops over the rotors: the first gathers each rotor's inflow (strided reads of aux and
+    geometry); the second (rotor_inflow_state) and the fourth (rotor_loads) read and write lanes
+    only, and are branch-free, so LLVM's loop vectorizer issues their square roots and divisions
+    as vector instructions (all four rotors in one vsqrtpd/vdivpd on AVX2) instead of one
+    dependency chain of ~4 square roots and ~8 divisions per rotor after the other; the third is
+    the descent curves' knot search (rotor.descent_curve), a load at a computed index that would
+    keep a loop scalar. Compiled once and called, not inlined: three inlined copies a tick (each
+    with its loops' scalar remainders) cost ~16 s more of the world's cold compile (46 against 30 s
+    of CPU). Every callee of the two vector loops is inlined at numba's IR level and picks by
+    selects with its operands loaded before (a call, numba's `max`/`min` among them, or a load
+    only in a branch keeps a loop scalar: LLVM's remarks, -pass-remarks-missed=loop-vectorize)."""
+    n = g.shape[0]
+    m = MAX_ROTORS
+    for i in range(n):
+        omega, climb, ux, uy = rotor_inflow(x, g, a, i, bvx, bvy, bvz)
+        w[W_ROT, R_OMEGA * m + i] = omega
+        w[W_ROT, R_CLIMB * m + i] = climb
+        w[W_ROT, R_UX * m + i] = ux
+        w[W_ROT, (R_UX + 1) * m + i] = uy
+        w[W_ROT, R_FLUCT * m + i] = a[i, A_FLUCT]
+        w[W_ROT, R_GE * m + i] = a[i, A_GE]
+        w[W_ROT, R_EFF * m + i] = g[i, G_EFF]
+    for i in range(n):
+        speed, xd, drop = rotor_inflow_state(
+            p, w[W_ROT, R_OMEGA * m + i], w[W_ROT, R_CLIMB * m + i], w[W_ROT, R_UX * m + i], w[W_ROT, (R_UX + 1) * m + i]
+        )
+        w[W_ROT, R_SPEED * m + i] = speed
+        w[W_ROT, R_XD * m + i] = xd
+        w[W_ROT, R_DROP * m + i] = drop
+    for i in range(n):
+        xd = w[W_ROT, R_XD * m + i]
+        w[W_ROT, R_MEAN * m + i] = mean_ratio(p, xd)
+        w[W_ROT, R_RMS * m + i] = rms_ratio(p, xd)
+    for i in range(n):
+        t, q, tilt, dx, dy, hub = rotor_loads(
+            p, w[W_ROT, R_OMEGA * m + i], w[W_ROT, R_CLIMB * m + i], w[W_ROT, R_UX * m + i],
+            w[W_ROT, (R_UX + 1) * m + i], w[W_ROT, R_SPEED * m + i], w[W_ROT, R_DROP * m + i],
+            w[W_ROT, R_MEAN * m + i], w[W_ROT, R_RMS * m + i], w[W_ROT, R_FLUCT * m + i],
+            w[W_ROT, R_GE * m + i], w[W_ROT, R_EFF * m + i],
+        )
+        w[W_ROT, R_T * m + i] = t
+        w[W_ROT, R_Q * m + i] = q
+        w[W_ROT, R_TILT * m + i] = tilt
+        w[W_ROT, R_DIR * m + i] = dx
+        w[W_ROT, (R_DIR + 1) * m + i] = dy
+        w[W_ROT, R_HUB * m + i] = hub
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def lane_force(g, w, i):
+    """rotor_force of rotor i from its lanes in w[W_ROT] (rotors_aero)."""
+    m = MAX_ROTORS
+    return rotor_force(g, i, w[W_ROT, R_T * m + i], w[W_ROT, R_TILT * m + i], w[W_ROT, R_DIR * m + i],
+                       w[W_ROT, (R_DIR + 1) * m + i], w[W_ROT, R_HUB * m + i])
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
@@ -143,15 +231,18 @@ def beam_torque(p, theta, rate):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
-def derivative(x, throttle, p, g, a, dx):
-    """dx/dt of the plant at state x (in place into dx) for ESC throttles throttle[:n]."""
+def derivative(x, throttle, p, g, a, dx, w):
+    """dx/dt of the plant at state x (in place into dx) for ESC throttles throttle[:n]; w the
+    work array (its row W_ROT: the rotors' lanes, rotors_aero)."""
     n = g.shape[0]
     vbus = bus_voltage(p, throttle, x, n)
     fx = fy = fz = mx = my = mz = 0.0
     hz = 0.0  # rotors' angular momentum along body z
     bvx, bvy, bvz = rotate_inverse(x, X_Q, x[X_VEL], x[X_VEL + 1], x[X_VEL + 2])
+    rotors_aero(x, p, g, a, bvx, bvy, bvz, w)
     for i in range(n):
-        _, rfx, rfy, rfz, rmx, rmy, rmz, _, _, drag = rotor_wrench(x, p, g, a, i, bvx, bvy, bvz)
+        rfx, rfy, rfz, rmx, rmy, rmz = lane_force(g, w, i)
+        drag = w[W_ROT, R_Q * MAX_ROTORS + i]
         fx += rfx
         fy += rfy
         fz += rfz
@@ -163,7 +254,7 @@ def derivative(x, throttle, p, g, a, dx):
         mz += rmz + spin * p[P_LAMBDA] * motor_current(p, volts, omega)
         hz -= spin * p[P_IR] * omega  # counter-clockwise from above spins about -z (FRD)
         dx[X_OMEGA + i] = rotor_accel(p, volts, omega, drag)
-    for i in range(n, dx.shape[0] - X_OMEGA):
+    for i in range(n, MAX_ROTORS):
         dx[X_OMEGA + i] = 0.0
     for k in range(6):
         dx[X_POS + k] = 0.0
@@ -204,7 +295,7 @@ def derivative(x, throttle, p, g, a, dx):
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def midpoint_step(x, throttle, p, g, a, work):
     """Advance x (in place) by one tick P_DT with the explicit midpoint rule (second-order
-    Runge-Kutta, two derivative evaluations); work is float64[2, NX] scratch.
+    Runge-Kutta, two derivative evaluations); work is float64[NW, NWC] scratch (layout).
 
     Why second order: the environment and fluctuation inputs are held over the tick (a first-order
     sample-and-hold), so a fourth-order step bought no accuracy the inputs carry: with them held, the
@@ -212,11 +303,11 @@ def midpoint_step(x, throttle, p, g, a, work):
     state (tests/sitl/test_integrator.py, docs/architecture.md "Numerics").
     """
     h = p[P_DT]
-    dx, xm = work[0], work[1]
-    derivative(x, throttle, p, g, a, dx)
+    dx, xm = work[W_DX], work[W_XM]
+    derivative(x, throttle, p, g, a, dx, work)
     for j in range(NX):
         xm[j] = x[j] + 0.5 * h * dx[j]
-    derivative(xm, throttle, p, g, a, dx)
+    derivative(xm, throttle, p, g, a, dx, work)
     for j in range(NX):
         x[j] += h * dx[j]
     normalise(x, X_Q)

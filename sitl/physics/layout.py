@@ -8,6 +8,9 @@ rotors g[n, NG]     per-rotor geometry: hub position in body FRD from the CoG (q
 aux    a[n, NA]     per-rotor inputs from the environment (local air velocity, surface below) and
                     outputs of the last tick (thrust, current, hub position, ...).
 bus    b[NB]        battery bus and vehicle-level outputs of the last tick.
+work   w[NW, NWC]   scratch of a tick: the midpoint step's derivative and midpoint state, and the
+                    rotors' aerodynamics rotor-major (one row, lane i of quantity R at R * MAX_ROTORS
+                    + i) so that one loop over the rotors compiles to vector instructions.
 """
 
 MAX_ROTORS = 4
@@ -117,3 +120,30 @@ B_ACC = 2  # CoG/pivot specific force in body FRD (3), m/s^2 (for the IMU)
 B_VPREV = 5  # velocity NED at the start of the tick (3)
 B_CONTACT = 8  # 1 while resting on the ground
 NB = 9
+
+# work (scratch; sitl.physics.dynamics.rotors_aero): rows
+W_DX = 0  # the midpoint step's derivative (NX)
+W_XM = 1  # its midpoint state (NX)
+W_ROT = 2  # the rotors' lanes: quantity R of rotor i at R * MAX_ROTORS + i
+NW = 3
+# lanes in row W_ROT: inputs of the rotor aerodynamics (rotor.rotor_aero) ...
+R_OMEGA = 0  # rotor speed, rad/s
+R_CLIMB = 1  # axial climb speed of the hub through the air, m/s
+R_UX = 2  # in-plane hub velocity through the air, body x and y (2), m/s
+R_FLUCT = 4  # unit-variance thrust fluctuation
+R_GE = 5  # ground-effect ratio
+R_EFF = 6  # propeller's share of its thrust (G_EFF)
+# ... its intermediates (rotor.rotor_inflow_state, the descent curves) ...
+R_SPEED = 7  # edgewise airspeed, m/s
+R_XD = 8  # descent ratio
+R_DROP = 9  # Glauert's inflow drop, m/s
+R_MEAN = 10  # mean T/T_h at the descent ratio
+R_RMS = 11  # sigma(T) / mean T at the descent ratio
+# ... and its outputs (rotor.rotor_loads)
+R_T = 12  # thrust, N
+R_Q = 13  # aerodynamic drag torque, N m
+R_TILT = 14  # thrust-vector tilt (flapping angle), rad
+R_DIR = 15  # unit in-plane direction of the relative wind (2) (the velocity itself below 1e-9 m/s)
+R_HUB = 17  # nose-up hub moment, N m
+NR = 18
+NWC = max(NX, NR * MAX_ROTORS)

@@ -22,7 +22,7 @@ from sitl.borrowed import NO_NRT
 from sitl.environment.noise import NoiseBlock, take_row
 
 from sitl.fastmath import FASTMATH
-from sitl.physics.dynamics import at_the_ground, ground_contact, hold_inputs, midpoint_step, rotor_wrench
+from sitl.physics.dynamics import at_the_ground, ground_contact, hold_inputs, midpoint_step, rotors_aero
 from sitl.physics.layout import (
     A_CLIMB,
     A_CURRENT,
@@ -40,11 +40,18 @@ from sitl.physics.layout import (
     B_VOLT,
     B_VPREV,
     G_X,
+    MAX_ROTORS,
     NA,
     NB,
-    NX,
+    NW,
+    NWC,
     P_DT,
     P_GRAV,
+    R_CLIMB,
+    R_Q,
+    R_T,
+    R_XD,
+    W_ROT,
     X_OMEGA,
     X_POS,
     X_Q,
@@ -69,14 +76,15 @@ def plant_tick(x, throttle, p, g, a, b, work, vrs_noise, row):
     midpoint_step(x, throttle, p, g, a, work)
     # (the call only when it has work: each call costs its array arguments' reference counts)
     b[B_CONTACT] = 1.0 if at_the_ground(x, p) and ground_contact(x, p, a, n) else 0.0
-    plant_outputs(x, throttle, p, g, a, b, p[P_DT])
+    plant_outputs(x, throttle, p, g, a, b, work, p[P_DT])
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)
-def plant_outputs(x, throttle, p, g, a, b, dt):
+def plant_outputs(x, throttle, p, g, a, b, work, dt):
     """Write the tick outputs of state x into aux and bus: the accelerations as finite differences
     over the tick `dt` (s), or none if dt is 0 (a float, not a bool flag: a literal True from
-    compiled code and a bool from Python would compile it twice)."""
+    compiled code and a bool from Python would compile it twice); work is the scratch
+    (float64[NW, NWC], its row W_ROT the rotors' lanes: dynamics.rotors_aero)."""
     n = g.shape[0]
     differentiate = dt > 0.0
     hold_inputs(x, p, g, a)
@@ -84,8 +92,11 @@ def plant_outputs(x, throttle, p, g, a, b, dt):
     ibat = 0.0
     ux, uy, uz = rotate(x, X_Q, 0.0, 0.0, -1.0)  # rotor axis (up) in NED
     bvx, bvy, bvz = rotate_inverse(x, X_Q, x[X_VEL], x[X_VEL + 1], x[X_VEL + 2])
+    rotors_aero(x, p, g, a, bvx, bvy, bvz, work)
+    m = MAX_ROTORS
     for i in range(n):
-        t, _, _, _, _, _, _, climb, xd, q = rotor_wrench(x, p, g, a, i, bvx, bvy, bvz)
+        t, q, xd = work[W_ROT, R_T * m + i], work[W_ROT, R_Q * m + i], work[W_ROT, R_XD * m + i]
+        climb = work[W_ROT, R_CLIMB * m + i]
         omega = x[X_OMEGA + i]
         current = motor_current(p, throttle[i] * vbus, omega)
         ibat += throttle[i] * current
@@ -147,11 +158,11 @@ class Plant:
         self.a[:, A_SURF] = 0.0  # the ground, until the environment says otherwise
         self.a[:, A_PLATE] = math.inf  # no plate
         self.b = np.zeros(NB)
-        self.work = np.zeros((2, NX))
+        self.work = np.zeros((NW, NWC))
         self.vrs_state = np.zeros(1)
         self.vrs = NoiseBlock(rng, block_ticks, n)
         self.throttle = np.zeros(n)
-        plant_outputs(self.x, self.throttle, self.p, self.g, self.a, self.b, 0.0)
+        plant_outputs(self.x, self.throttle, self.p, self.g, self.a, self.b, self.work, 0.0)
 
     def run(self, n_ticks: int, throttle) -> None:
         """n_ticks at constant throttle (clipped to 0..1), refilling the noise block as needed."""

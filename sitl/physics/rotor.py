@@ -86,7 +86,20 @@ from sitl.physics.layout import (
 MIN_VH = 0.5  # m/s: floor of v_h in the fluctuation's time scale (a stopped rotor has v_h = 0)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def larger(a, b):
+    """max(a, b) as Python's (a NaN a is kept), written as a select: numba's builtin stays a call
+    when LLVM's loop vectorizer runs, and a call keeps the rotors' loop scalar (rotors_aero)."""
+    return b if a < b else a
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def smaller(a, b):
+    """min(a, b) as Python's, a select (see `larger`)."""
+    return b if b < a else a
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def hover_induced(p, omega):
     """Momentum-theory hover induced velocity v_h = w sqrt(kT / (2 rho A)) (m/s) at speed omega."""
     return omega * p[P_VH_GAIN]
@@ -97,7 +110,8 @@ def descent_curve(p, k, n, x):
     """The monotone cubic (PCHIP) through the n knots at p[k:] (layout.curve_size): abscissae
     p[k:k+n], values p[k+n:k+2n], then per segment j its coefficients c0..c3 in u = x - x_j;
     held at the end values outside the knots. (Inlined: its callers pass the knots' offsets as
-    literal constants, and each pair of literals would compile it once more.)"""
+    literal constants, and each pair of literals would compile it once more.) A knot search with
+    branches: the rotors' vector loops leave it to a scalar loop between them (dynamics.rotors_aero)."""
     if x <= p[k]:
         return p[k + n]
     if x >= p[k + n - 1]:
@@ -110,22 +124,23 @@ def descent_curve(p, k, n, x):
     return p[c] + u * (p[c + 1] + u * (p[c + 2] + u * p[c + 3]))
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def descent_ratio(p, omega, climb):
     """x = V_d / v_h (0 in climb) for axial climb speed `climb` (m/s) through the air."""
     vh = hover_induced(p, omega)
-    if climb >= 0.0 or vh <= 1e-6:
-        return 0.0
-    return -climb / vh
+    # computed either way, then picked (branch-free for the rotors' vector loop); a denominator
+    # not used is 1.0, so that the readable path (NUMBA_DISABLE_JIT) does not divide by 0
+    x = -climb / (vh if vh > 1e-6 else 1.0)
+    return 0.0 if (climb >= 0.0 or vh <= 1e-6) else x
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def mean_ratio(p, x):
     """Measured mean T/T_h at descent ratio x >= 0 (1 at hover; in climb the kc term acts instead)."""
     return descent_curve(p, P_DESC, N_DESC, x)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def rms_ratio(p, x):
     """Measured sigma(T) / mean T at descent ratio x >= 0 (its hover value in climb)."""
     return descent_curve(p, P_RMS, N_RMS, x)
@@ -171,14 +186,19 @@ def segment_coefficients(x, y):
     return PchipInterpolator(x, y).c[::-1].T.ravel()
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def translational_inflow_drop(p, omega, v_inplane):
     """v_h - v_i (m/s): how far edgewise airspeed `v_inplane` lowers the induced velocity (Glauert)."""
     vh = hover_induced(p, omega)
     v2 = v_inplane * v_inplane
     vh4 = vh * vh * vh * vh
-    vi2 = 2.0 * vh4 / (v2 + math.sqrt(v2 * v2 + 4.0 * vh4)) if vh4 > 0.0 else 0.0  # stable root of v_i^4 + V^2 v_i^2 = v_h^4
-    return vh - math.sqrt(vi2)
+    # the stable root of v_i^4 + V^2 v_i^2 = v_h^4, 0 for a stopped rotor: picked, not branched (the
+    # rotors' vector loop), and no 0 / 0 computed (inlined into a caller of Python's error model,
+    # sitl/world.py, it would raise)
+    spinning = vh4 > 0.0
+    den = v2 + math.sqrt(v2 * v2 + 4.0 * vh4)
+    vi2 = 2.0 * vh4 / (den if spinning else 1.0)
+    return vh - math.sqrt(vi2 if spinning else 0.0)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -204,7 +224,7 @@ def covered_ground_effect(p, cover, plate_height, floor_height):
     return cover * ground_effect(p, plate_height) + (1.0 - cover) * ground_effect(p, floor_height)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def thrust(p, omega, climb, x, drop, fluct, ge):
     """Rotor thrust (N, positive up along the rotor axis).
 
@@ -212,65 +232,111 @@ def thrust(p, omega, climb, x, drop, fluct, ge):
     this climb (descent_ratio); drop: v_h - v_i from edgewise flow (m/s); fluct: the unit-variance
     fluctuation sample; ge: the ground-effect ratio.
     """
-    dv = max(climb, 0.0) - 2.0 * drop
-    t = p[P_KT] * omega * omega * mean_ratio(p, x) - p[P_KC] * omega * dv
-    t *= (1.0 + rms_ratio(p, x) * fluct) * ge  # sigma(T) = the measured sigma / mean x the mean
-    return max(t, 0.0)
+    return curve_thrust(p, omega, climb, mean_ratio(p, x), rms_ratio(p, x), drop, fluct, ge)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def curve_thrust(p, omega, climb, mean, rms, drop, fluct, ge):
+    """`thrust` with the descent curves' values at its descent ratio given: mean T/T_h (mean_ratio)
+    and sigma(T) / mean T (rms_ratio)."""
+    dv = larger(climb, 0.0) - 2.0 * drop
+    t = p[P_KT] * omega * omega * mean - p[P_KC] * omega * dv
+    t *= (1.0 + rms * fluct) * ge  # sigma(T) = the measured sigma / mean x the mean
+    return larger(t, 0.0)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def induced_velocity(p, t, climb):
     """Axial induced velocity v_i (m/s, down through the disc) of a rotor making thrust t (N) at
     axial climb speed `climb` (m/s, negative in descent): momentum theory in climb and in the
     windmill brake, the measured curve between (module docstring)."""
+    # all three branches computed, then picked (branch-free for the rotors' vector loop); a branch
+    # not taken divides by 1.0 and takes the root of 0.0 (the readable path, NUMBA_DISABLE_JIT,
+    # would raise), a branch taken computes exactly its formula
     vh2 = t * p[P_INV_2RHOA]
-    if vh2 <= 0.0:
-        return 0.0
-    if climb >= 0.0:
-        return -0.5 * climb + math.sqrt(0.25 * climb * climb + vh2)
+    climbing = -0.5 * climb + math.sqrt(0.25 * climb * climb + vh2)
     vh = math.sqrt(vh2)
-    x = -climb / vh
-    if x >= 2.0:
-        return -0.5 * climb - math.sqrt(0.25 * climb * climb - vh2)
-    return vh * (1.0 + x * (p[P_VRS] + x * (p[P_VRS + 1] + x * (p[P_VRS + 2] + x * p[P_VRS + 3]))))
+    x = -climb / (vh if vh2 > 0.0 else 1.0)
+    braking = 0.25 * climb * climb - vh2
+    windmill = -0.5 * climb - math.sqrt(braking if x >= 2.0 else 0.0)
+    vrs = vh * (1.0 + x * (p[P_VRS] + x * (p[P_VRS + 1] + x * (p[P_VRS + 2] + x * p[P_VRS + 3]))))
+    descending = windmill if x >= 2.0 else vrs
+    return 0.0 if vh2 <= 0.0 else (climbing if climb >= 0.0 else descending)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def aero_torque(p, omega, t, climb, drop, ge):
     """Aerodynamic drag torque (N m) at speed omega with thrust t (N), axial climb `climb` (m/s),
     edgewise inflow drop (m/s, translational_inflow_drop) and ground-effect ratio ge: the power
     T (V_c + v_i) + P_0 over the speed (module docstring)."""
-    if omega <= 1e-6:
-        return 0.0
-    t_oge = t if ge == 1.0 else t / ge  # (no division in the common case: the compiled tick is hot)
+    t_oge = t / ge  # (exactly t at ge = 1)
     u = climb + induced_velocity(p, t_oge, climb) - drop
-    return t_oge * u / omega + (p[P_KQ] - p[P_KT] * p[P_VH_GAIN]) * omega * omega
+    q = t_oge * u / (omega if omega > 1e-6 else 1.0) + (p[P_KQ] - p[P_KT] * p[P_VH_GAIN]) * omega * omega
+    return 0.0 if omega <= 1e-6 else q
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def flapping_angle(p, omega, v_inplane):
     """Thrust-vector tilt a1s (rad) away from the relative wind for in-plane airspeed `v_inplane` (m/s)."""
-    tip = max(omega * p[P_RADIUS], 1.0)
-    return min(p[P_FLAP_A] * v_inplane / tip, p[P_FLAP_MAX])
+    tip = larger(omega * p[P_RADIUS], 1.0)
+    return smaller(p[P_FLAP_A] * v_inplane / tip, p[P_FLAP_MAX])
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def hub_moment_ratio(p, mu):
     """Measured nose-up hub moment / (T R) at advance ratio mu: through the two reported points of
     the measured range, proportional to mu below it (0 at mu = 0), held above it."""
-    lo, hi = p[P_HUB_MU_LO], p[P_HUB_MU_HI]
-    if mu <= lo:
-        return p[P_HUB_CM_LO] * mu / lo
-    if mu >= hi:
-        return p[P_HUB_CM_HI]
-    return p[P_HUB_CM_LO] + (p[P_HUB_CM_HI] - p[P_HUB_CM_LO]) * (mu - lo) / (hi - lo)
+    lo, hi, cm_lo, cm_hi = p[P_HUB_MU_LO], p[P_HUB_MU_HI], p[P_HUB_CM_LO], p[P_HUB_CM_HI]
+    below = cm_lo * mu / lo
+    between = cm_lo + (cm_hi - cm_lo) * (mu - lo) / (hi - lo)
+    return below if mu <= lo else (cm_hi if mu >= hi else between)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def hub_moment(p, t, omega, v_inplane):
     """Nose-up hub moment (N m) into in-plane airspeed `v_inplane` (m/s) at thrust t."""
-    mu = v_inplane / max(omega * p[P_RADIUS], 1.0)
+    mu = v_inplane / larger(omega * p[P_RADIUS], 1.0)
     return hub_moment_ratio(p, mu) * t * p[P_RADIUS]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def rotor_inflow_state(p, omega, climb, ux, uy):
+    """The first part of rotor_aero: (edgewise airspeed m/s, descent ratio, Glauert's inflow drop m/s)."""
+    speed = math.sqrt(ux * ux + uy * uy)
+    return speed, descent_ratio(p, omega, climb), translational_inflow_drop(p, omega, speed)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def rotor_loads(p, omega, climb, ux, uy, speed, drop, mean, rms, fluct, ge, eff):
+    """The last part of rotor_aero, from rotor_inflow_state's speed and drop and the descent curves'
+    mean and rms at its descent ratio: (thrust, drag torque, tilt, unit direction (2), hub moment)."""
+    t = curve_thrust(p, omega, climb, mean, rms, drop, fluct, ge)
+    q = aero_torque(p, omega, t, climb, drop, ge)
+    t *= eff
+    moving = speed > 1e-9
+    s = speed if moving else 1.0  # (not 0: the readable path would raise)
+    dx, dy = ux / s, uy / s
+    tilt = flapping_angle(p, omega, speed)
+    hub = hub_moment(p, t, omega, speed)
+    return t, q, tilt, dx if moving else ux, dy if moving else uy, hub
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def rotor_aero(p, omega, climb, ux, uy, fluct, ge, eff):
+    """One rotor's aerodynamics from its inflow: speed omega (rad/s), axial climb `climb` and
+    in-plane velocity (ux, uy) through the air (m/s), fluctuation sample `fluct`, ground-effect
+    ratio ge and the propeller's share of its thrust eff (a chipped propeller's torque is kept the
+    intact one's). Returns (thrust N, drag torque N m, descent ratio, thrust-vector tilt rad, the
+    relative wind's unit in-plane direction (2; the velocity itself below 1e-9 m/s), nose-up hub
+    moment N m).
+
+    In three parts, as dynamics.rotors_aero runs them for all rotors: rotor_inflow_state and
+    rotor_loads are branch-free (their callees pick by selects), so that a loop of either over the
+    rotors compiles to one vector instruction per square root and division for all four; the
+    descent curves' knot search between them branches."""
+    speed, xd, drop = rotor_inflow_state(p, omega, climb, ux, uy)
+    t, q, tilt, dx, dy, hub = rotor_loads(p, omega, climb, ux, uy, speed, drop, mean_ratio(p, xd), rms_ratio(p, xd), fluct, ge, eff)
+    return t, q, xd, tilt, dx, dy, hub
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)

@@ -5,7 +5,8 @@ the copies may differ in their last bits, and numba's JIT binds each weak copy p
 first one loaded. The simdrotor branch's trial changed when plant.py alone was recompiled against
 cached callees (docs/architecture.md "Speed"). Here three processes, each with its own numba cache
 folder, fly the same seeded world: one compiling everything (each callee before its callers), one
-recompiling the tick's files (sitl/world.py, sitl/physics/plant.py) against the cached callees,
+recompiling sitl/physics/plant.py (the plant tick and outputs) against the cached callees (the
+case that changed simdrotor's trial),
 one loading everything from the cache (each caller's library before its callees'); their states
 and samples must be equal bit for bit, and the compiled libraries must hold their callees' copies
 as local symbols (what makes the binding independent of the load order).
@@ -48,8 +49,8 @@ for thr in ([0.535] * 4, [0.25] * 4, [0.8, 0.5, 0.8, 0.5], [0.535] * 4):
 print(h.hexdigest())
 """
 
-# the tick's own files: their caches dropped, the rest kept
-TICK_FILES = ("world.", "plant.")
+# the plant tick's file: its caches dropped, the rest kept
+TICK_FILES = ("plant.",)
 
 
 def _fly(cache: Path) -> str:

@@ -30,10 +30,11 @@ FINE = 5e-5  # s, the reference step
 
 def _rk4(x, thr, p, g, a, h):
     k = [np.zeros(L.NX) for _ in range(4)]
-    derivative(x, thr, p, g, a, k[0])
-    derivative(x + 0.5 * h * k[0], thr, p, g, a, k[1])
-    derivative(x + 0.5 * h * k[1], thr, p, g, a, k[2])
-    derivative(x + h * k[2], thr, p, g, a, k[3])
+    w = np.zeros((L.NW, L.NWC))
+    derivative(x, thr, p, g, a, k[0], w)
+    derivative(x + 0.5 * h * k[0], thr, p, g, a, k[1], w)
+    derivative(x + 0.5 * h * k[1], thr, p, g, a, k[2], w)
+    derivative(x + h * k[2], thr, p, g, a, k[3], w)
     x += h / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
     normalise(x, L.X_Q)
     n = g.shape[0]
@@ -46,7 +47,7 @@ def _integrate(scheme, scene, h, held):
     x0, thr, p0, g, a0 = scene
     x, a, p = x0.copy(), a0.copy(), p0.copy()
     p[L.P_DT] = h
-    work = np.zeros((2, L.NX))
+    work = np.zeros((L.NW, L.NWC))
     hold_inputs(x, p, g, a)
     for _ in range(int(round(T / h))):
         if held:

@@ -20,7 +20,7 @@ from sitl.sensors import clock, esc, fc_gyro, imu, loadcell, mocap, power
 from sitl.world import QUAD_HOVER_POINT, World
 
 NRT_FREE = (
-    plant.plant_outputs, dynamics.hold_inputs, dynamics.at_the_ground, dynamics.ground_contact,
+    plant.plant_outputs, dynamics.hold_inputs, dynamics.rotors_aero, dynamics.at_the_ground, dynamics.ground_contact,
     rotor.fluctuation_step, fan.fan_step, fan.fan_disc_shape, fan.fan_compose, fan.fan_set_deflection,
     plate.plate_step, plate.plate_cover, plate.plate_moving, plate.plate_placed,
     wind.wind_step, wind.wind_velocity, wind.wind_gusty, noise.take_row,
@@ -51,10 +51,10 @@ def test_owned_arrays_passed_from_python_keep_their_references_and_values():
     pl = w.plant
     x, a, b, thr = pl.x.copy(), pl.a.copy(), pl.b.copy(), np.full(4, 0.54)
     counts = [sys.getrefcount(v) for v in (x, a, b, thr, pl.p, pl.g)]
-    plant.plant_outputs(x, thr, pl.p, pl.g, a, b, 1e-3)
+    plant.plant_outputs(x, thr, pl.p, pl.g, a, b, pl.work, 1e-3)
     first = (a.copy(), b.copy())
     for _ in range(2000):
-        plant.plant_outputs(x, thr, pl.p, pl.g, a, b, 1e-3)
+        plant.plant_outputs(x, thr, pl.p, pl.g, a, b, pl.work, 1e-3)
         dynamics.hold_inputs(x, pl.p, pl.g, a)
     assert [sys.getrefcount(v) for v in (x, a, b, thr, pl.p, pl.g)] == counts
     # the same state gives the same outputs (the hub velocity it differences is its own by then)

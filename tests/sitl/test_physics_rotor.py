@@ -42,7 +42,7 @@ def rotor_at(speed, overrides=None, seed=7):
 
 
 def thrust(plant):
-    plant_outputs(plant.x, plant.throttle, plant.p, plant.g, plant.a, plant.b, 0.0)
+    plant_outputs(plant.x, plant.throttle, plant.p, plant.g, plant.a, plant.b, plant.work, 0.0)
     return plant.a[0, L.A_THRUST]
 
 
@@ -261,10 +261,10 @@ def test_headwind_gives_backward_h_force_and_the_measured_nose_up_hub_moment():
     dx = np.zeros(L.NX)
     still = np.zeros(L.NX)
     hold_inputs(plant.x, plant.p, plant.g, plant.a)
-    derivative(plant.x, np.zeros(4), plant.p, plant.g, plant.a, still)
+    derivative(plant.x, np.zeros(4), plant.p, plant.g, plant.a, still, plant.work)
     plant.a[:, L.A_AIR] = -6.0  # 6 m/s from the front (air moving south)
     hold_inputs(plant.x, plant.p, plant.g, plant.a)
-    derivative(plant.x, np.zeros(4), plant.p, plant.g, plant.a, dx)
+    derivative(plant.x, np.zeros(4), plant.p, plant.g, plant.a, dx, plant.work)
     p = plant.p
     # the hubs sit rz above the CoG (NED), 10 m up: the floor's ground effect is small but not nil
     rz = plant.g[0, L.G_X + 2]
