@@ -4,12 +4,13 @@ numba links a copy of each callee into every caller's library; with the tick's f
 the copies may differ in their last bits, and numba's JIT binds each weak copy process-wide to the
 first one loaded. The simdrotor branch's trial changed when plant.py alone was recompiled against
 cached callees (docs/architecture.md "Speed"). Here three processes, each with its own numba cache
-folder, fly the same seeded world: one compiling everything (each callee before its callers), one
-recompiling sitl/physics/plant.py (the plant tick and outputs) against the cached callees (the
-case that changed simdrotor's trial),
-one loading everything from the cache (each caller's library before its callees'); their states
-and samples must be equal bit for bit, and the compiled libraries must hold their callees' copies
-as local symbols (what makes the binding independent of the load order).
+folder, fly the same seeded plant (the world's physics: the four rotors' vector loops, the
+midpoint step, ground contact; the whole World costs ~3x the compile): one compiling everything
+(each callee before its callers), one recompiling sitl/physics/plant.py (the plant tick and
+outputs) against the cached callees, one loading everything from the cache (each caller's library
+before its callees'); their states must be equal bit for bit, and the compiled library must hold
+its callees' copies as local symbols (what makes the binding independent of the load order).
+Without the fix the all-cached process flies other bits on the vector loops.
 """
 
 from __future__ import annotations
@@ -27,25 +28,26 @@ import pytest
 
 pytestmark = pytest.mark.skipif(numba.config.DISABLE_JIT, reason="compiled path only")
 
-# the child: 1.5 s of the quad in the fan with gusts, throttle steps (climb, descent, asymmetric);
-# prints the hex of every state, aux and bus array and every sensor sample after each 10 ms frame
+# the child: 1.6 s of the quad's plant from 1 m up, gusty air at the discs, throttle steps (climb,
+# descent, asymmetric, the landing); prints the hash of its state, aux and bus after every 10 ticks
 CHILD = """
 import hashlib
 import numpy as np
-from sitl.world import QUAD_HOVER_POINT, World
-w = World("quad", seed=11)
-w.set_fan_throttle(100.0)
-w.set_wind(2.0, 45.0, 0.5)
-w.place(QUAD_HOVER_POINT, 1350.0)
+from sitl.physics import layout as L
+from sitl.physics.plant import Plant, run_plant
+from sitl.physics.vehicle import load_vehicle
+pl = Plant(load_vehicle("quad"), np.random.default_rng(11))
+pl.x[L.X_POS + 2] = -1.0
+pl.x[L.X_OMEGA : L.X_OMEGA + 4] = 1350.0
+air = np.random.default_rng(5)
 h = hashlib.sha256()
 for thr in ([0.535] * 4, [0.25] * 4, [0.8, 0.5, 0.8, 0.5], [0.535] * 4):
+    pl.throttle[:] = thr
     for _ in range(40):
-        w.advance(10, np.array(thr))
-        pl = w.plant
-        for a in (pl.x, pl.a, pl.b, w.fan.state, w.wind.state):
+        pl.a[:, L.A_AIR : L.A_AIR + 3] = air.normal(0.0, 2.0, (4, 3))
+        run_plant(pl.x, pl.throttle, pl.p, pl.g, pl.a, pl.b, pl.work, pl.vrs.noise, pl.vrs_state, 10)
+        for a in (pl.x, pl.a, pl.b):
             h.update(np.ascontiguousarray(a).tobytes())
-        for s in (*w.poll_imu(), *w.poll_mocap(), *w.poll_power(), *w.poll_loadcell()):
-            h.update(repr(s).encode())
 print(h.hexdigest())
 """
 
@@ -85,16 +87,16 @@ def _function_bindings(obj: bytes) -> dict[str, int]:
     return out
 
 
-def test_the_tick_holds_its_callees_as_local_copies(fresh):
+def test_the_plant_holds_its_callees_as_local_copies(fresh):
     cache, _ = fresh
-    (index,) = cache.glob("sitl_*/world.world_tick-*.1.nbc")
+    (index,) = cache.glob("physics_*/plant.run_plant-*.1.nbc")
     name, kind, (obj, _bitcode) = pickle.loads(index.read_bytes())[0]
     assert kind == "object"
     bindings = _function_bindings(obj)
-    callees = {s: b for s, b in bindings.items() if "world_tick" not in s}
-    assert any("rotor" in s or "hold_inputs" in s for s in callees)  # the physics is linked in
+    callees = {s: b for s, b in bindings.items() if "run_plant" not in s}
+    assert any("rotors_aero" in s for s in callees)  # the physics is linked in
     assert {s for s, b in callees.items() if b != 0} == set()  # none weak or global: nothing to rebind
-    assert any(b == 1 for s, b in bindings.items() if "world_tick" in s)  # its own entry exported
+    assert any(b == 1 for s, b in bindings.items() if "run_plant" in s)  # its own entry exported
 
 
 def test_the_same_bits_whatever_compiled_first(fresh, tmp_path):
