@@ -305,16 +305,17 @@ def refill_noise(kernel, pcg):
         if state[0] > noise.shape[0]:
             return i
     # one call a block, not a loop over the tuple: indexed by a loop variable, the tuple's arrays
-    # were reloaded from memory on every draw (2x the draws' cost)
-    _refill_if_due(k.vrs_noise, k.vrs_state, pcg, 0)
-    _refill_if_due(k.fan_n, k.fan_s, pcg, 1)
-    _refill_if_due(k.wind_n, k.wind_s, pcg, 2)
-    _refill_if_due(k.lc_n, k.lc_s, pcg, 3)
-    _refill_if_due(k.imu_n, k.imu_s, pcg, 4)
-    _refill_if_due(k.moc_n, k.moc_s, pcg, 5)
-    _refill_if_due(k.pow_n, k.pow_s, pcg, 6)
-    _refill_if_due(k.gyr_n, k.gyr_s, pcg, 7)
-    _refill_if_due(k.esc_n, k.esc_s, pcg, 8)
+    # were reloaded from memory on every draw (2x the draws' cost); the slot as np.int64, as a bare
+    # literal numba compiles _refill_if_due and refill_rows once per value (9x, ~17 s of CPU cold)
+    _refill_if_due(k.vrs_noise, k.vrs_state, pcg, np.int64(0))
+    _refill_if_due(k.fan_n, k.fan_s, pcg, np.int64(1))
+    _refill_if_due(k.wind_n, k.wind_s, pcg, np.int64(2))
+    _refill_if_due(k.lc_n, k.lc_s, pcg, np.int64(3))
+    _refill_if_due(k.imu_n, k.imu_s, pcg, np.int64(4))
+    _refill_if_due(k.moc_n, k.moc_s, pcg, np.int64(5))
+    _refill_if_due(k.pow_n, k.pow_s, pcg, np.int64(6))
+    _refill_if_due(k.gyr_n, k.gyr_s, pcg, np.int64(7))
+    _refill_if_due(k.esc_n, k.esc_s, pcg, np.int64(8))
     return -1
 
 
