@@ -47,24 +47,18 @@ def warm(quiet: bool = False) -> bool:
 
 
 def _world() -> None:
-    """The world's tick (physics, environment, sensors: World's tare runs it) and the world's own
-    parts of the frame: the FC gyro / ESC switch, the rings' visibility and the SITL's mocap checks."""
-    import numpy as np
-
-    from sitl.lockstep import _visible_end  # the intakes' first callee: compiled here, not by both of them
-    from sitl.mocap_accept import G_LEN, accept
+    """The world's tick (physics, environment, sensors: World's tare runs it) and the FC gyro / ESC
+    switch (set_fast_sensors, run_frame's callee)."""
     from sitl.world import World, fast_sensors_on, set_fast_sensors
 
     world = World("quad", seed=1)
-    k, rings = world.kernel, world.kernel_arrays
+    k = world.kernel
     set_fast_sensors(k, not fast_sensors_on(k), 0)
-    _visible_end(rings["imu_r"], rings["imu_s"], 0, 0)
-    accept(np.zeros(G_LEN), world.mocap.ring[0], np.zeros((3, 3)))  # the filter's state (3, 3): a row per NED axis
 
 
 def _controller() -> None:
     """The controller's compiled path through its typed API: intake, estimator, outer step, thrust
-    loops, load-cell checks, and the FC gyro / ESC intake."""
+    loops, load-cell checks, and the FC gyro / ESC intake; then the lockstep's intake (`_intake`)."""
     from flightstack.controller import FlightController
     from flightstack.params.defs import make_param_table
     from flightstack.types import (EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PositionSetpoint,
@@ -82,6 +76,30 @@ def _controller() -> None:
     fc.outer_step(10_000)
     fc.thrust_step(10_000)
     fc.loadcell_verdicts()  # the typed API runs the one frame's stages (flightstack/frame.py), as the lockstep does
+    _intake()
+
+
+def _intake() -> None:
+    """The lockstep's intake (deliver, deliver_fast, deliver_gated with the SITL's mocap input's
+    state; their world-side callees, the rings' visibility and the mocap checks `accept`), compiled
+    for the types the lockstep calls them with (the world kernel's and the frame's structref types,
+    their fields' types) rather than run: running them needs a World, whose kernel only the world's
+    half builds. After the controller's half, in its process, which finishes first: the join is
+    then run_frame alone. With NUMBA_DISABLE_JIT there is nothing to compile."""
+    from flightstack.frame import FRAME_TYPE
+    from sitl.lockstep import _visible_end, deliver, deliver_fast, deliver_gated
+    from sitl.mocap_accept import accept
+    from sitl.world import KERNEL_TYPE
+
+    if not hasattr(deliver, "compile"):  # NUMBA_DISABLE_JIT: plain functions
+        return
+    kf = KERNEL_TYPE.field_dict
+    ring, state, stamp = kf["imu_r"], kf["imu_s"], kf["reads"].dtype  # a ring, a state vector, a time (int64 us)
+    _visible_end.compile((ring, state, stamp, stamp))
+    accept.compile((state, state, FRAME_TYPE.field_dict["kf_x"]))  # g, a mocap ring's row, the filter's state
+    for entry in (deliver, deliver_fast):
+        entry.compile((KERNEL_TYPE, FRAME_TYPE, stamp))
+    deliver_gated.compile((KERNEL_TYPE, FRAME_TYPE, stamp, state))
 
 
 def _frame() -> None:
