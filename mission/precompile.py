@@ -4,17 +4,20 @@ numba compiles the per-tick and per-frame code at its first call and caches it n
 (`__pycache__/*.nbi`, `*.nbc`; or under NUMBA_CACHE_DIR); every later process loads it in about a
 second. A cold first trial used to compile all of it in each of its two vehicles at once, twice the
 same work. Here, before the vehicles start, the cold cache is filled by two processes that split
-the work: one compiles the world's tick (physics, environment, sensors) and the frame's world-only
-callees, the other the controller's compiled path through its typed API (intake, estimator, outer
-step, thrust loops, load-cell checks, the FC gyro and ESC intake). Then one of them compiles what
-joins the two halves, from their cache: the lockstep frame (`run_frame` and its intake) and the SITL
-mocap input's intake (`deliver_gated`), the only compiled entries of a vehicle (sitl.process.build_sim)
-besides the World's and the controller's own; once, not in each of the trial's two vehicles as they
-start side by side. A run flown in-process (`trial --direct`, every sweep's) also flies quiet frames
-(sitl/quiet.py `run_quiet`, the commander's hold and the recorder compiled): a third stage compiles
-those, after the join whose frame they call. A warm cache costs one index read. Measured cold (bench/coldstart.py;
+the work: one compiles the world's tick (physics, environment, sensors) and the FC gyro / ESC
+switch, the other the controller's compiled path through its typed API (intake, estimator, outer
+step, thrust loops, load-cell checks, the FC gyro and ESC intake) and then, as it finishes first,
+the lockstep's intake (`deliver`, `deliver_fast`, the SITL mocap input's `deliver_gated`, with
+their world-side callees), compiled for the types the lockstep passes. Then one of them compiles
+what joins the two halves, from their cache: the lockstep frame (`run_frame`), the only compiled
+entry of a vehicle (sitl.process.build_sim) besides the intake and the World's and the
+controller's own; once, not in each of the trial's two vehicles as they start side by side, while
+the caller's own preparation (`meanwhile`) runs on the other core. A run flown in-process
+(`trial --direct`, every sweep's) also flies quiet frames (sitl/quiet.py `run_quiet`, the
+commander's hold and the recorder compiled): a third stage compiles those, after the join whose
+frame they call. A warm cache costs one index read. Measured cold (bench/coldstart.py;
 docs/architecture.md "The first run and the trial over MAVLink"): the halves ~30 s of CPU each,
-within a few per cent of each other, the join ~6 s.
+the join ~2.5 s.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Callable
 
 
 def _cached(src: Path, function: str) -> bool:
@@ -103,10 +107,10 @@ def _intake() -> None:
 
 
 def _frame() -> None:
-    """The frame that joins the two halves, from their cache: run_frame with its intake inside
-    (deliver, deliver_fast), then the SITL's mocap input's intake (deliver_gated with its state), as
-    sitl.process.build_sim's vehicle calls it: one after the other, as numba's cache index of a
-    function (deliver_gated's two) is not safe to write from two processes at once."""
+    """The frame that joins the two halves, from their cache: run_frame (its intake, deliver and
+    deliver_fast, compiled by `_intake`), then the SITL's mocap input's intake (deliver_gated with
+    its state, likewise), as sitl.process.build_sim's vehicle calls them: a vehicle then finds every
+    entry it calls cached."""
     import numpy as np
 
     from flightstack.controller import FlightController
@@ -132,6 +136,11 @@ def _quiet() -> None:
 # on two processes: the halves side by side, then what joins them, from their cache (all of it needs
 # both), then for runs flown in-process their quiet frames, which call the join's frame;
 # bench/coldstart.py --compiles runs the parts in this order in one process
+# what the newcomer waits for, and why (measured: docs/architecture.md "The first run and the trial
+# over MAVLink")
+PROGRESS = ("first run on this machine: numba compiles the simulation and the flight stack to machine code, once "
+            "(cached next to the sources: later runs load it in about a second); ~60 s of CPU on 2 processes, "
+            "about 35 s on 2 free cores, longer on a busy machine...")
 STAGES = ((_world, _controller), (_frame,))
 QUIET_STAGE = (_quiet,)
 PARTS = tuple(part for stage in STAGES for part in stage) + QUIET_STAGE
@@ -144,19 +153,24 @@ def _timed(part) -> tuple[str, float, float, float]:
     return part.__name__.strip("_"), t0, time.perf_counter(), time.process_time() - c0
 
 
-def ensure(progress: bool = True, quiet: bool = False) -> float:
+def ensure(progress: bool = True, quiet: bool = False, meanwhile: Callable[[], None] | None = None) -> float:
     """Fill a cold cache (no-op when warm), with `quiet` also the quiet frames of runs flown
-    in-process; the seconds it took."""
+    in-process; the seconds it took. `meanwhile` (the caller's own preparation) runs in this
+    process while the last stage, a single part, compiles on one core."""
     stages = (() if warm() else STAGES) + ((QUIET_STAGE,) if quiet and not warm(True) else ())
     if not stages:
         return 0.0
     t0 = time.perf_counter()
     if progress:
-        print("first run on this machine: compiling the simulation and the flight stack (numba, cached for later "
-              "runs) on 2 processes, 65-80 s of CPU, about 40 s on 2 free cores...", file=sys.stderr, flush=True)
+        print(PROGRESS, file=sys.stderr, flush=True)
+    parts = []
     # spawned, not forked: a fork of this process, whose pool threads already run, can start deadlocked
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
-        parts = [f.result() for stage in stages for f in [pool.submit(_timed, part) for part in stage]]
+        for i, stage in enumerate(stages):
+            running = [pool.submit(_timed, part) for part in stage]
+            if meanwhile is not None and i == len(stages) - 1:
+                meanwhile()
+            parts += [f.result() for f in running]
     took = time.perf_counter() - t0
     if progress:
         each = ", ".join(f"{name} {cpu:.1f} s CPU in {t1 - t0:.1f}-{t2 - t0:.1f} s" for name, t1, t2, cpu in parts)

@@ -78,18 +78,21 @@ def _worker(job: Job, done) -> Record:
     return fly_job(job, lambda k: done.put(1))
 
 
+def import_report() -> None:
+    """Import what the report after the jobs needs (scipy.stats, matplotlib: ~2 s of CPU); a cold
+    first trial does it while the precompile's last stage keeps one core busy (mission.precompile
+    `ensure`'s `meanwhile`), so the thread below finds it done."""
+    from mission import plots, report, stats  # noqa: F401
+
+    stats._scipy_stats()
+
+
 def _prefetch_report() -> threading.Thread:
-    """Import what the report after the jobs needs (scipy.stats, matplotlib: ~2 s, which the
-    analysis and figures waited for on one core while the other idled) in a thread while the
-    workers fly: the parent's main thread only waits for them meanwhile. (At the lowest priority it
-    starved behind other processes on a busy machine and then held the import's lock.)"""
-
-    def run() -> None:
-        from mission import plots, report, stats  # noqa: F401
-
-        stats._scipy_stats()
-
-    thread = threading.Thread(target=run, name="prefetch-report", daemon=True)
+    """`import_report` (which the analysis and figures waited for on one core while the other
+    idled) in a thread while the workers fly: the parent's main thread only waits for them
+    meanwhile. (At the lowest priority it starved behind other processes on a busy machine and then
+    held the import's lock.)"""
+    thread = threading.Thread(target=import_report, name="prefetch-report", daemon=True)
     thread.start()
     return thread
 

@@ -38,7 +38,7 @@ def run(args) -> int:
     from mission.gcs import GcsError
     from mission import precompile
     from mission.settings import SettingsError, parse
-    from mission.trial import run_trials
+    from mission.trial import import_report, run_trials
 
     from mission.modes import parse as parse_modes
 
@@ -59,8 +59,9 @@ def run(args) -> int:
     def folder(name: str) -> Path:
         return root / name if args.name == ALL else root
 
-    # first: checking --set builds the world, which would compile its half alone, in this process
-    precompile.ensure(progress=not args.quiet, quiet=args.direct)
+    # first: checking --set builds the world, which would compile its half alone, in this process;
+    # the report's imports meanwhile, on the core the last stage leaves free
+    precompile.ensure(progress=not args.quiet, quiet=args.direct, meanwhile=import_report)
     try:
         results = run_trials(names, modes, args.runs, args.seed, folder, args.workers, args.direct, not args.quiet, settings,
                              args.mocap)

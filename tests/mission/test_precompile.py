@@ -43,3 +43,19 @@ def test_warm_with_quiet_also_needs_the_quiet_frames_index(tmp_path, monkeypatch
     assert precompile.warm(quiet=True)
     frame.unlink()
     assert not precompile.warm(quiet=True)  # the quiet frames call the lockstep frame
+
+
+
+def test_ensure_runs_the_callers_preparation_once_and_only_when_it_compiles(monkeypatch, capsys):
+    calls = []
+    monkeypatch.setattr(precompile, "warm", lambda quiet=False: True)
+    assert precompile.ensure(meanwhile=lambda: calls.append(1)) == 0.0
+    assert calls == [] and capsys.readouterr().err == ""  # warm: nothing compiles, nothing is said
+    monkeypatch.setattr(precompile, "warm", lambda quiet=False: False)
+    # stand-in parts a spawned worker can import (what is checked is the stages and the caller's turn)
+    monkeypatch.setattr(precompile, "STAGES", ((os.getpid, os.getppid), (os.getpid,)))
+    precompile.ensure(meanwhile=lambda: calls.append(1))
+    assert calls == [1]
+    said = capsys.readouterr().err.splitlines()
+    assert said[0] == precompile.PROGRESS
+    assert [p.split(" ")[0] for p in said[1].split("(", 1)[1].split(", ")] == ["getpid", "getppid", "getpid"]

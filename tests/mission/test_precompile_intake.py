@@ -1,0 +1,50 @@
+"""mission.precompile `_intake` compiles the lockstep's intake for the types the lockstep calls it
+with: a vehicle's calls (the world kernel, the controller's frame, an int time; the SITL mocap
+input's state array) then find every specialisation compiled, and none is compiled again. Run in a
+child with a cold cache of its own (NUMBA_CACHE_DIR), on a kernel of empty rings."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+_PROBE = """
+import numpy as np
+from numba.core import event
+from flightstack.controller import FlightController
+from flightstack.params.defs import make_param_table
+from mission import precompile
+from sitl import lockstep
+from sitl.mocap_accept import DONE, G_LEN
+from sitl.world import KERNEL_FIELDS, make_kernel
+
+precompile._intake()
+entries = (lockstep.deliver, lockstep.deliver_fast, lockstep.deliver_gated, lockstep._visible_end)
+before = [len(e.signatures) for e in entries]
+k = make_kernel(**{name: np.zeros((4,) * ndim, dtype) for name, dtype, ndim in KERNEL_FIELDS})  # every ring empty
+f = FlightController("quad", make_param_table("quad")).frame
+compiled = []
+class Listener(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__qualname__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Listener())
+t_us = 20_000
+got = (lockstep.deliver(k, f, t_us), lockstep.deliver_fast(k, f, t_us), lockstep.deliver_gated(k, f, t_us, np.zeros(G_LEN)) == DONE)
+print(*before)
+print(*got)
+print(sorted(set(compiled) & {e.py_func.__qualname__ for e in entries}) or "none")
+"""
+
+
+def test_the_intake_is_compiled_for_the_locksteps_own_calls(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    env.pop("NUMBA_DISABLE_JIT", None)
+    done = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    before, got, again = done.stdout.splitlines()
+    assert before.split() == ["1", "1", "2", "1"]  # deliver_gated: without the mocap input (deliver's) and with it
+    assert got.split() == ["True", "True", "True"]  # empty rings: nothing to read, no overrun
+    assert again == "none"
