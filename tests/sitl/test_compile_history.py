@@ -1,4 +1,4 @@
-"""A seed gives the same bits whatever compiled first (sitl/local_copies.py).
+"""A seed gives the same bits whatever compiled first (flightstack/compiled_linking.py).
 
 numba links a copy of each callee into every caller's library; with the tick's fast-math licence
 the copies may differ in their last bits, and numba's JIT binds each weak copy process-wide to the
