@@ -43,7 +43,7 @@ import numpy as np
 from numba import njit
 from scipy.linalg import expm, solve_discrete_are
 
-from flightstack.bundle import records
+from flightstack.bundle import FRAME_JIT, records
 from flightstack.control.mixer import _SPIN, hub_positions
 
 # one failed rotor's design row
@@ -274,7 +274,16 @@ def _at(tab, lo, w, idx):
     return tab[lo * N_DESIGN + idx] * (1.0 - w) + tab[(lo + 1) * N_DESIGN + idx] * w
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _predicted(tab, lo, w, law, s, i):
+    """Component i of the state s (one step old) predicted to now with the model and the last command."""
+    acc = _at(tab, lo, w, D_BD + 2 * i) * law.u[0] + _at(tab, lo, w, D_BD + 2 * i + 1) * law.u[1]
+    for j in range(6):
+        acc += _at(tab, lo, w, D_AD + 6 * i + j) * s[j]
+    return acc
+
+
+@njit(**FRAME_JIT)
 def failed_rotor_step(tab, law, att, rates, pos, vel, sp_pos, sp_vel, kp_xy, kd_xy, kp_z, kd_z, tilt_max, mass,
                       gravity, t_min, t_max, out):  # fmt: skip
     """One step: `tab` the failed rotor's schedule (design_table), law state `law` (a LAW record, updated),
@@ -301,16 +310,11 @@ def failed_rotor_step(tab, law, att, rates, pos, vel, sp_pos, sp_vel, kp_xy, kd_
     norm = math.sqrt(ax * ax + ay * ay + fz * fz)
     nd = _body_from_ned(att[0], att[1], att[2], (ax / norm, ay / norm, fz / norm))
     # the state one step ago (the IMU's latency), predicted to now with the model and the last command
-    s = np.empty(6)
-    s[0], s[1] = rates[0] - _at(tab, lo, w, D_W), rates[1] - _at(tab, lo, w, D_W + 1)
-    s[2], s[3] = nd[0] - _at(tab, lo, w, D_N), nd[1] - _at(tab, lo, w, D_N + 1)
-    s[4], s[5] = law.tau[0], law.tau[1]
-    x = np.empty(6)
-    for i in range(6):
-        acc = _at(tab, lo, w, D_BD + 2 * i) * law.u[0] + _at(tab, lo, w, D_BD + 2 * i + 1) * law.u[1]
-        for j in range(6):
-            acc += _at(tab, lo, w, D_AD + 6 * i + j) * s[j]
-        x[i] = acc
+    # tuples, not arrays: no allocation on the compiled path (the frame's stages compile without NRT)
+    s = (rates[0] - _at(tab, lo, w, D_W), rates[1] - _at(tab, lo, w, D_W + 1),
+         nd[0] - _at(tab, lo, w, D_N), nd[1] - _at(tab, lo, w, D_N + 1), law.tau[0], law.tau[1])  # fmt: skip
+    x = (_predicted(tab, lo, w, law, s, 0), _predicted(tab, lo, w, law, s, 1), _predicted(tab, lo, w, law, s, 2),
+         _predicted(tab, lo, w, law, s, 3), _predicted(tab, lo, w, law, s, 4), _predicted(tab, lo, w, law, s, 5))  # fmt: skip
     u0 = u1 = 0.0
     for j in range(6):
         u0 -= _at(tab, lo, w, D_K + j) * x[j]

@@ -46,7 +46,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.bundle import records
+from flightstack.bundle import FRAME_JIT, records
 from flightstack.control import outer as ol
 from flightstack.control import thrust_loop as tl
 from flightstack.control.biquad import bq_hold, bq_step
@@ -140,12 +140,12 @@ def new_rotors(n_rotors: int) -> np.ndarray:
 _ESC_CH = 3  # per rotor in an ESC reply: speed, current, voltage
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _clip(x, lo, hi):
     return lo if x < lo else (hi if x > hi else x)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def law_outer(ls, lq, o, oq):
     """After the 100 Hz outer step: angle errors and collective for the fast laws, the FC angle loop,
     and the paper PID's integrator tracking the active law (its torque reported in o.torque[0])."""
@@ -163,7 +163,7 @@ def law_outer(ls, lq, o, oq):
             o.torque[k] = ls.torque[k]
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def gyro_intake(law, t_us, p, q, r):
     """One FC gyro sample (rad/s FRD) into the sum the next thrust step averages (the loop's
     decimation of the 1 kHz part); a non-finite one, or one not newer than the last, is dropped."""
@@ -177,7 +177,7 @@ def gyro_intake(law, t_us, p, q, r):
     ls.gyro_new = t_us
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def esc_intake(law, esc, t_us, values):
     """One ESC reply round (values: per rotor speed rad/s, current A, voltage V) held in esc for the
     next thrust step, which reads the newest only; one not newer than the held one is dropped."""
@@ -190,7 +190,7 @@ def esc_intake(law, esc, t_us, values):
             esc[i, c] = values[_ESC_CH * i + c]
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def intake_restart(ls, rs):
     """The FC gyro and ESC intake starting afresh (their sensors were stopped while no law read
     them, sitl/world.py set_fast_sensors): the attitude law waits for a new gyro sample (gstamp 0)
@@ -204,7 +204,7 @@ def intake_restart(ls, rs):
         rs[i].wseen = 0.0
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def gyro_take(ls):
     """The mean of the gyro samples taken in since the last step into gyro_mean; False if none."""
     m = ls.gyro_n
@@ -218,7 +218,7 @@ def gyro_take(ls):
     return True
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _esc_in(ls, lq, rs, esc, throttle):
     """The newest ESC reply held (if not read yet): per rotor speed, current, voltage (a lost reply,
     any value non-finite, holds the last), the speed's derivative and the power-based thrust estimate."""
@@ -254,7 +254,7 @@ def _esc_in(ls, lq, rs, esc, throttle):
     _throttle_seen(rs, throttle)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _throttle_seen(rs, throttle):
     """The throttle applied now, for the next step: the reply read then describes the motor under it
     (the reply to a frame reports the current before that frame's throttle took effect)."""
@@ -262,7 +262,7 @@ def _throttle_seen(rs, throttle):
         rs[i].u_prev = throttle[i]
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _start_filters(ls, lq, rs, base):
     """Start the gyro and torque filters at the present values (no transient at a switch)."""
     tau = _rotor_torque(lq, rs, base)
@@ -278,7 +278,7 @@ def _start_filters(ls, lq, rs, base):
     ls.on = 1.0
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _rotor_torque(lq, rs, base):
     """Body torque (N m) the rotors make at their measured speeds (kT w^2) about the mixer's base
     thrust, through its geometry: the torque the mixer was asked for, as made (a rig's base thrust
@@ -292,7 +292,7 @@ def _rotor_torque(lq, rs, base):
     return (tr, tp, ty)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _yaw_lead(lq, rs):
     """INDI's yaw control effectiveness over the mixer's kQ / kT at the rotors' measured mean speed
     (indi.yaw_lead; an unmeasured rotor counts as 1 rad/s: the increment then all but vanishes)."""
@@ -302,7 +302,34 @@ def _yaw_lead(lq, rs):
     return yaw_lead(max(w / rs.shape[0], 1.0), lq[LQ_LAM], lq[LQ_KQ], lq[LQ_RES])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _axis_step(ls, lq, rs, o, k, law, fresh, engage, tau_mk, dt):
+    """Axis k of modes_fast's step: the gyro and torque filters, the D term and the FC rate loop
+    (law 1) or INDI (law 2); the axis's torque, N m."""
+    if fresh:
+        ls.gyro_f[k] = bq_step(lq, np.int64(LQ_GB), ls.gyro_z, 2 * k, ls.gyro_mean[k])
+        ls.indi_f[k] = bq_step(lq, np.int64(LQ_IB), ls.indi_z, 2 * k, ls.gyro_mean[k])
+    ls.tau_f[k] = bq_step(lq, np.int64(LQ_IB), ls.tau_z, 2 * k, tau_mk)
+    d = (ls.gyro_f[k] - ls.gyro_f_prev[k]) / dt
+    ls.d_term[k] += lq[LQ_DA] * (d - ls.d_term[k])
+    alpha = (ls.indi_f[k] - ls.indi_f_prev[k]) / dt
+    ls.gyro_f_prev[k] = ls.gyro_f[k]
+    ls.indi_f_prev[k] = ls.indi_f[k]
+    g = LQ_FC + FC_N * k
+    prev = ls.torque[k] if ls.law_prev > 0.5 else o.torque[k]
+    if law < 1.5:
+        if engage:
+            ls.rate_i[k] = seed_integrator(prev, ls.rate_sp[k], ls.gyro_f[k], ls.d_term[k], lq[g], lq[g + 2],
+                                           lq[g + 3], lq[g + 4])
+        out, ls.rate_i[k] = rate_step(ls.rate_sp[k], ls.gyro_f[k], ls.d_term[k], ls.rate_i[k], lq[g], lq[g + 1],
+                                      lq[g + 2], lq[g + 3], lq[g + 4], dt, ls.hold[k] > 0.5)
+        return out
+    inertia = lq[LQ_J + k] if k < 2 else lq[LQ_J + k] / _yaw_lead(lq, rs)
+    return indi_step(ls.err[k], ls.indi_f[k], alpha, ls.tau_f[k], inertia, lq[LQ_INDI + 2 * k],
+                     lq[LQ_INDI + 2 * k + 1])
+
+
+@njit(**FRAME_JIT)
 def modes_fast(ls, lq, rs, esc, o, oq, targets, base, throttle, dt):
     """One thrust-loop step of the chosen law (module docstring): the samples taken in since the
     last step (gyro_intake, esc_intake), then the FC rate loop or INDI -> mixer -> per-rotor thrust
@@ -325,30 +352,10 @@ def modes_fast(ls, lq, rs, esc, o, oq, targets, base, throttle, dt):
     if ls.on < 0.5:
         _start_filters(ls, lq, rs, base)
     tau_m = _rotor_torque(lq, rs, base)
-    out = [0.0, 0.0, 0.0]
-    for k in range(3):
-        if fresh:
-            ls.gyro_f[k] = bq_step(lq, np.int64(LQ_GB), ls.gyro_z, 2 * k, ls.gyro_mean[k])
-            ls.indi_f[k] = bq_step(lq, np.int64(LQ_IB), ls.indi_z, 2 * k, ls.gyro_mean[k])
-        ls.tau_f[k] = bq_step(lq, np.int64(LQ_IB), ls.tau_z, 2 * k, tau_m[k])
-        d = (ls.gyro_f[k] - ls.gyro_f_prev[k]) / dt
-        ls.d_term[k] += lq[LQ_DA] * (d - ls.d_term[k])
-        alpha = (ls.indi_f[k] - ls.indi_f_prev[k]) / dt
-        ls.gyro_f_prev[k] = ls.gyro_f[k]
-        ls.indi_f_prev[k] = ls.indi_f[k]
-        g = LQ_FC + FC_N * k
-        prev = ls.torque[k] if ls.law_prev > 0.5 else o.torque[k]
-        if law < 1.5:
-            if engage:
-                ls.rate_i[k] = seed_integrator(prev, ls.rate_sp[k], ls.gyro_f[k], ls.d_term[k], lq[g], lq[g + 2],
-                                               lq[g + 3], lq[g + 4])
-            out[k], ls.rate_i[k] = rate_step(ls.rate_sp[k], ls.gyro_f[k], ls.d_term[k], ls.rate_i[k], lq[g], lq[g + 1],
-                                             lq[g + 2], lq[g + 3], lq[g + 4], dt, ls.hold[k] > 0.5)
-        else:
-            inertia = lq[LQ_J + k] if k < 2 else lq[LQ_J + k] / _yaw_lead(lq, rs)
-            out[k] = indi_step(ls.err[k], ls.indi_f[k], alpha, ls.tau_f[k], inertia, lq[LQ_INDI + 2 * k],
-                               lq[LQ_INDI + 2 * k + 1])
-    torque = (out[0], out[1], out[2])
+    # per axis in order, as a tuple (no list on the compiled path: the frame's stages compile without NRT)
+    torque = (_axis_step(ls, lq, rs, o, 0, law, fresh, engage, tau_m[0], dt),
+              _axis_step(ls, lq, rs, o, 1, law, fresh, engage, tau_m[1], dt),
+              _axis_step(ls, lq, rs, o, 2, law, fresh, engage, tau_m[2], dt))  # fmt: skip
     if lq[LQ_QUAD] > 0.5:
         mix = quad_x(torque, ls.coll, oq[ol.Q_MIX], oq[ol.Q_MIX + 1], oq[ol.Q_MIX + 2], oq[ol.Q_MIX + 3], targets)
     else:
@@ -362,18 +369,18 @@ def modes_fast(ls, lq, rs, esc, o, oq, targets, base, throttle, dt):
     ls.law_prev = law
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def modes_active(lq, ls):
     """Whether any of this module's stages has work: a law or loop chosen, or one handing back."""
     return lq[LQ_LAW] > 0.5 or ls.law_prev > 0.5 or lq[LQ_SRC] > 0.5 or ls.inner_prev > 0.5
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def inner_active(lq, ls):
     return lq[LQ_SRC] > 0.5 or ls.inner_prev > 0.5
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def inner_steps(rs, ls, lq, st, p, enabled, targets, base, throttle, dt):
     """Every rotor's inner loop for one step (module docstring): writes throttle (0..1)."""
     src = lq[LQ_SRC]

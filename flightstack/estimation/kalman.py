@@ -50,7 +50,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.bundle import records
+from flightstack.bundle import FRAME_JIT, records
 from flightstack.health.mocap import DEFAULT_MAX_AGE_MS
 
 
@@ -81,7 +81,7 @@ def new_clock() -> np.ndarray:
     return records(1, CLOCK)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def ned_accel(att, f_body, gravity):
     """The NED acceleration (m/s^2) from the specific force f_body (FRD, m/s^2) at attitude
     att = (roll, pitch, yaw) rad; gravity (m/s^2) added back along NED z."""
@@ -95,7 +95,7 @@ def ned_accel(att, f_body, gravity):
     return (a0, a1, a2)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def predict_mean(s, a, dt):
     """One axis's state s = (p, v, b) forward by dt with the measured acceleration a (m/s^2)."""
     u = a - s[2]
@@ -103,7 +103,7 @@ def predict_mean(s, a, dt):
     s[1] += dt * u
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def predict_cov(P, k, dt, acc_var, bias_var):
     """Axis k's covariance P[k] (3x3) <- F P F^T + Q over dt (module docstring)."""
     h = 0.5 * dt * dt
@@ -121,7 +121,7 @@ def predict_cov(P, k, dt, acc_var, bias_var):
     c[2, 2] += bias_var * dt
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def update_axis(xh, P, k, z, pos_var):
     """Fuse a position z (m; variance pos_var m^2) into axis k of the horizon state xh (9: p, v, b per
     axis) and P[k], Joseph form."""
@@ -146,7 +146,7 @@ def update_axis(xh, P, k, z, pos_var):
         c[i, 2] += -a0 * k2 + ki * k2 * pos_var
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _advance_horizon(P, clock, t_us, a, acc_var, bias_var):
     """Predict the horizon (state and covariance) to t_us with the acceleration a (3 scalars: a
     buffer row's slice and the record's field would be two types, two compiles)."""
@@ -159,7 +159,7 @@ def _advance_horizon(P, clock, t_us, a, acc_var, bias_var):
     clock.th = t_us
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _fold_oldest(P, clock, acc_var, bias_var):
     """Move the oldest buffered sample into the horizon."""
     r = int(clock.head)
@@ -168,7 +168,7 @@ def _fold_oldest(P, clock, acc_var, bias_var):
     clock.n -= 1
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def propagate_to(x, P, clock, t_us, att, f_body, gravity, acc_var, bias_var):
     """An IMU sample at t_us (specific force f_body FRD m/s^2 at attitude att rad; gravity m/s^2):
     the current state predicted to it, the sample buffered (no-op for a time at or before the
@@ -195,7 +195,7 @@ def propagate_to(x, P, clock, t_us, att, f_body, gravity, acc_var, bias_var):
         _fold_oldest(P, clock, acc_var, bias_var)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def fuse_at(x, P, clock, position, t_us, pos_var, acc_var, bias_var):
     """Fuse a position (NED, m) exposed at t_us at that time (module docstring); False, nothing
     fused, for a frame more than clock.max_age older than the clock or older than the horizon."""
@@ -226,10 +226,13 @@ def fuse_at(x, P, clock, position, t_us, pos_var, acc_var, bias_var):
     return True
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def current_cov(P, clock, acc_var, bias_var, out):
     """The covariance (3x3x3) of the current state x: the horizon's predicted through the buffer."""
-    out[:] = P
+    for k in range(P.shape[0]):  # element by element: a slice copy may take a temporary (an allocation)
+        for i in range(P.shape[1]):
+            for j in range(P.shape[2]):
+                out[k, i, j] = P[k, i, j]
     t = clock.th
     for n in range(int(clock.n)):
         r = int((clock.head + n) % N_BUF)
@@ -238,7 +241,7 @@ def current_cov(P, clock, acc_var, bias_var, out):
         t = clock.buf[r, 0]
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def restart_at(x, P, clock, position, t_us, pos_var, vel_var):
     """Re-acquire (the mocap gate's verdict after a lasting consistent rejection, EKF3's reset on
     innovation timeout): position onto the frame, velocity zero, their variances re-opened to the
@@ -252,7 +255,7 @@ def restart_at(x, P, clock, position, t_us, pos_var, vel_var):
         c[1, 1] = vel_var
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def reset_at(x, clock, position, t_us):
     """Start at a known position at rest (first mocap frame); the bias estimate is kept."""
     for k in range(3):

@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit
 
 from flightstack import scheduler
-from flightstack.bundle import records
+from flightstack.bundle import FRAME_JIT, records
 from flightstack.control import butterworth
 from flightstack.control import outer as ol
 from flightstack.control import thrust_loop as tl
@@ -82,7 +82,7 @@ def new_detector() -> np.ndarray:
     return v
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _reset(v):
     v.t = v.r_sum = v.meas = v.rate = 0.0
     v.tau[:] = 0.0
@@ -102,7 +102,7 @@ def thresholds(params: ParamTable, out: np.ndarray | None = None) -> np.ndarray:
     return q
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def residuals(meas, hubs, imu):
     """(r_T N, r_roll N m, r_pitch N m): measured thrusts meas (N), hubs (x0, y0, x1, ... m FRD),
     the filtered IMU channels imu = (m (f_z - b_z), Ixx alpha_x, Iyy alpha_y)."""
@@ -114,7 +114,7 @@ def residuals(meas, hubs, imu):
     return s + imu[0], tr - imu[1], tp - imu[2]
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def attribute(r_sum, tau, hubs, arm_fr):
     """The rotor whose arm (-y_i, x_i) (hubs flat as in residuals) times r_sum lies nearest the
     torque residual tau (2), -1 if none is within arm_fr of that vector's length."""
@@ -131,21 +131,26 @@ def attribute(r_sum, tau, hubs, arm_fr):
     return best if best_e <= arm_fr * length else -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _filtered(v, sos, ns, c, x, start):
+    """IMU channel c's value x through its Butterworth; start: from its steady state at x."""
+    zi = v.zi[c, :ns]
+    if start:
+        butterworth.steady_state_into(sos, zi, x)
+    return butterworth.sos_step(sos, zi, x)
+
+
+@njit(**FRAME_JIT)
 def _filtered_imu(v, vq, raw, start):
-    """The IMU channels raw (3) through the Butterworth; start: from its steady state at raw."""
+    """The IMU channels raw (N_CH = 3) through the Butterworth, as a tuple (no allocation: the frame's
+    stages compile without NRT); start: from its steady state at raw."""
     ns = int(vq[VQ_NSEC])
     sos = vq[VQ_SOS : VQ_SOS + 6 * ns].reshape(ns, 6)
-    out = np.empty(N_CH)
-    for c in range(N_CH):
-        zi = v.zi[c, :ns]
-        if start:
-            butterworth.steady_state_into(sos, zi, raw[c])
-        out[c] = butterworth.sos_step(sos, zi, raw[c])
-    return out
+    return (_filtered(v, sos, ns, 0, raw[0], start), _filtered(v, sos, ns, 1, raw[1], start),
+            _filtered(v, sos, ns, 2, raw[2], start))  # fmt: skip
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def check_thrust_sum(v, vq, d, p, st, enabled, hubs, mass, imu_t, alpha, f_z, bias_z, t_us):
     """One outer frame at t_us: v, vq this detector's arrays; d the per-rotor detector rows (a
     verdict latches there as lc.SUM; its action, the bypass, is the fault manager's); p the thrust loops' parameters (armed flag), st their states (thrust_loop.STATE records: meas), enabled the
@@ -161,7 +166,7 @@ def check_thrust_sum(v, vq, d, p, st, enabled, hubs, mass, imu_t, alpha, f_z, bi
         return -1
     start = v.t <= 0.0
     v.t = imu_t
-    raw = np.array((mass * (f_z - bias_z), vq[VQ_IXX] * alpha[0], vq[VQ_IYY] * alpha[1]))
+    raw = (mass * (f_z - bias_z), vq[VQ_IXX] * alpha[0], vq[VQ_IYY] * alpha[1])
     meas = st["meas"]
     v.r_sum, v.tau[0], v.tau[1] = residuals(meas, hubs, _filtered_imu(v, vq, raw, start))
     total = np.sum(meas)
@@ -180,7 +185,7 @@ def check_thrust_sum(v, vq, d, p, st, enabled, hubs, mass, imu_t, alpha, f_z, bi
     return i
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def check_frame(v, vq, d, p, st, enabled, o, q, kx, t_us):
     """check_thrust_sum on the controller's arrays (outer state o, outer parameters q, Kalman state
     kx: flightstack.control.outer's layouts); quad only."""
