@@ -20,6 +20,17 @@ from numba import config, types
 from numba.np.numpy_support import from_dtype
 from numba.experimental import structref
 
+# numba's own (undocumented, underscored) option, one place to drop it should a numba version stop
+# taking it: `@njit(..., **NO_NRT)` compiles without reference counting. For functions that take
+# arrays (or tuples of them) only and neither allocate, return nor keep one: their arguments are then
+# borrowed for the call (sitl/borrowed.py, flightstack/frame.py); a structref's field read needs NRT.
+NO_NRT = {"_nrt": False}
+# the flight stack's compiled path (flightstack/frame.py's stages and their callees): cached, without
+# NRT, and never force-inlined by inheritance: numba hands a caller's unset flags down to its callees
+# (`forceinline`, `_nrt`, `fastmath`, `error_model`) and its cache does not key on them, so an unset
+# flag would make the compiled code depend on which caller compiled first
+FRAME_JIT = {"cache": True, "_nrt": False, "forceinline": False}
+
 
 def bundle_type(type_class, fields) -> types.StructRef:
     """The structref type of a bundle: (name, numpy dtype, ndim) per field, C-contiguous arrays (a

@@ -26,7 +26,11 @@ manager (flightstack/health/faults.py rotor_action). Each stage is a small funct
 new law (another inner loop, another estimator) is added as one stage, not spliced into another.
 
 The bundle (`make_frame`, fields FRAME_FIELDS) is one argument for the compiled calls
-(flightstack/bundle.py): the typed methods pay one unboxing per call, not twenty. Its state fields
+(flightstack/bundle.py): the typed methods pay one unboxing per call, not twenty. The stages take
+its arrays as one named tuple of the same names (`frame_arrays`, FrameArrays), compiled without
+reference counting (FRAME_JIT); `outer_stage(f, ...)`, `thrust_tick(f, ...)` and
+`loadcell_round(f, ...)` take the bundle, the lockstep reads the tuple once a frame and calls the
+`*_on` stages. Its state fields
 are record arrays of the named layouts (thrust_loop.STATE, outer.OUTER, kalman.CLOCK,
 loadcell.DET, thrust_sum.SUM, modes.LAW_STATE and ROTOR: docs/architecture.md, "State layout"); a
 layout of one is passed to the stages as its record (f.outer[0]); the parameter arrays keep their
@@ -36,13 +40,14 @@ index constants.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 from numba import types as nbtypes
 from numba.experimental import structref
 
-from flightstack.bundle import bundle_maker, bundle_type
+from flightstack.bundle import FRAME_JIT, bundle_maker, bundle_type
 from flightstack.control.modes import (
     LAW_STATE,
     ROTOR,
@@ -102,9 +107,44 @@ def _new_frame(state, params, enabled, targets, base, sos, zi, zr, inertial, thr
 
 make_frame = bundle_maker(FrameType, Frame, FRAME_FIELDS, _new_frame)
 
+# The stages run on the bundle's arrays as one tuple of these names (`frame_arrays`), compiled without
+# NRT (FRAME_JIT, as every callee on their path): a field read of the structref, or an array argument
+# of a branching callee, costs an atomic reference-count pair, ~600 a frame before; a tuple's arrays in
+# NRT-free code cost none (docs/architecture.md "Keeping the compiled path cheap"). The arrays stay
+# owned by the bundle (and the controller's FastPath) for every call. The three stages a frame calls
+# are inlined by LLVM into their caller (forceinline; their code stays NRT-free): called, each call
+# would copy the tuple's 25 arrays (~180 words) as its arguments, ~1 us a frame.
+FrameArrays = namedtuple("FrameArrays", FIELD_NAMES)
+STAGE_JIT = {**FRAME_JIT, "forceinline": True}
+
+
+@njit(cache=True)
+def frame_arrays(f):
+    """The bundle's arrays as a FrameArrays tuple (one reference pair each, once per call)."""
+    return FrameArrays(f.state, f.params, f.enabled, f.targets, f.base, f.sos, f.zi, f.zr, f.inertial, f.throttle,
+                       f.outer, f.outer_params, f.kf_x, f.kf_P, f.kf_clock, f.lc_det, f.lc_q, f.lc_sum, f.lc_sum_q,
+                       f.loadcell, f.counts, f.law, f.law_q, f.rotor, f.esc)  # fmt: skip
+
+
+# The entry points on the bundle (the typed FlightController API); the lockstep takes frame_arrays
+# once a frame and calls the *_on stages itself.
+@njit(cache=True)
+def outer_stage(f, t_us, dt):
+    outer_stage_on(frame_arrays(f), t_us, dt)
+
+
+@njit(cache=True)
+def thrust_tick(f, t_us, dt):
+    thrust_tick_on(frame_arrays(f), t_us, dt)
+
+
+@njit(cache=True)
+def loadcell_round(f, t_us, fs):
+    loadcell_round_on(frame_arrays(f), t_us, fs)
+
 
 # -- 100 Hz ------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(inline="always", **FRAME_JIT)
 def health_frame(f, t_us):
     """The vehicle-level load-cell check (measured thrusts against the IMU), once a frame."""
     i = check_frame(f.lc_sum[0], f.lc_sum_q, f.lc_det, f.params, f.state, f.enabled, f.outer[0], f.outer_params, f.kf_x,
@@ -113,13 +153,13 @@ def health_frame(f, t_us):
         rotor_action(f.lc_det, f.state, f.enabled, f.outer[0], f.outer_params, i)
 
 
-@njit(cache=True)
+@njit(inline="always", **FRAME_JIT)
 def control(f, t_us, dt):
     """Set-point -> position -> attitude -> mixer (or the failed-rotor law): thrust targets per rotor."""
     outer_step(f.outer[0], f.outer_params, f.kf_x, f.kf_clock[0], f.targets, f.base, t_us, dt)
 
 
-@njit(cache=True)
+@njit(inline="always", **FRAME_JIT)
 def law_stage(f):
     """Issue 18's attitude law, its 100 Hz part (flightstack/control/modes.py law_outer), when one is
     chosen or handing back."""
@@ -128,15 +168,15 @@ def law_stage(f):
         law_outer(ls, lq, f.outer[0], f.outer_params)
 
 
-@njit(cache=True)
-def outer_stage(f, t_us, dt):
+@njit(**STAGE_JIT)
+def outer_stage_on(f, t_us, dt):
     health_frame(f, t_us)
     control(f, t_us, dt)
     law_stage(f)
 
 
 # -- 500 Hz ------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(inline="always", **FRAME_JIT)
 def health_tick(f, t_us):
     """Freshness of every cell at the thrust-loop rate (a silent ADC is STALE), and every latched
     verdict's action (idempotent: a rotor a verdict dropped stays dropped)."""
@@ -148,7 +188,7 @@ def health_tick(f, t_us):
             rotor_action(d, f.state, f.enabled, f.outer[0], f.outer_params, i)
 
 
-@njit(cache=True)
+@njit(inline="always", **FRAME_JIT)
 def law_tick(f, dt):
     """The FC rate loop or INDI on the gyro and ESC samples taken in since the last tick -> mixer ->
     thrust targets (flightstack/control/modes.py modes_fast; with neither a law nor a rotor loop chosen it
@@ -160,7 +200,7 @@ def law_tick(f, dt):
         gyro_take(ls)
 
 
-@njit(cache=True)
+@njit(inline="always", **FRAME_JIT)
 def power_distribution(f, dt):
     """Every rotor's thrust loop (or bypass), or its rotor-speed / power loop: the throttles."""
     st, p, enabled, targets, base, throttle = f.state, f.params, f.enabled, f.targets, f.base, f.throttle
@@ -173,15 +213,15 @@ def power_distribution(f, dt):
     f.counts[0] += 1
 
 
-@njit(cache=True)
-def thrust_tick(f, t_us, dt):
+@njit(**STAGE_JIT)
+def thrust_tick_on(f, t_us, dt):
     health_tick(f, t_us)
     law_tick(f, dt)
     power_distribution(f, dt)
 
 
 # -- 320 Hz ------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(inline="always", **FRAME_JIT)
 def health_round(f, t_us):
     """Every answered reading of the round judged (the load-cell checks, then the dead-motor check)
     against the throttles through the motor's lag; a verdict acts at once."""
@@ -197,7 +237,7 @@ def health_round(f, t_us):
         rotor_action(d, f.state, f.enabled, o, oq, k)
 
 
-@njit(cache=True)
+@njit(inline="always", **FRAME_JIT)
 def filter_round(f, fs):
     """Each finite reading, its inertial force added back, through its rotor's Butterworth (a NaN or
     infinite one holds the filter: it would poison its state for good)."""
@@ -208,7 +248,7 @@ def filter_round(f, fs):
     f.counts[1] += 1
 
 
-@njit(cache=True)
-def loadcell_round(f, t_us, fs):
+@njit(**STAGE_JIT)
+def loadcell_round_on(f, t_us, fs):
     health_round(f, t_us)
     filter_round(f, fs)

@@ -27,9 +27,7 @@ from __future__ import annotations
 from numba import types
 from numba.extending import intrinsic, overload
 
-# numba's own (undocumented, underscored) option, one place to drop it should a numba version stop
-# taking it: `@njit(..., **NO_NRT)` compiles without reference counting (module doc)
-NO_NRT = {"_nrt": False}
+from flightstack.bundle import NO_NRT  # noqa: F401  (the one definition; the world's callees take it from here)
 
 
 def borrowed(a):

@@ -49,7 +49,7 @@ from flightstack import scheduler
 from flightstack.control.modes import esc_intake, gyro_intake, intake_restart, modes_active
 from flightstack.control.outer import imu_in, mocap_in, power_in
 from flightstack.controller import FlightController
-from flightstack.frame import loadcell_round, outer_stage, thrust_tick
+from flightstack.frame import frame_arrays, loadcell_round_on, outer_stage_on, thrust_tick_on
 from flightstack.types import ImuSample
 from sitl.mocap_accept import DONE, G_LAST_T, G_N, G_PREV, OVERRUN, STOPPED, accept
 from sitl.sensors import esc as esc_sensor
@@ -185,16 +185,17 @@ def run_frame(k, f, t0_us, intake):
         set_fast_sensors(k, fast, t0_us)
         if fast:
             intake_restart(f.law[0], f.rotor)
-    outer_stage(f, t0_us, _OUTER_DT)
-    throttle, loadcell = f.throttle, f.loadcell
+    a = frame_arrays(f)  # the stages' arrays, read once a frame (flightstack/frame.py FrameArrays)
+    outer_stage_on(a, t0_us, _OUTER_DT)
+    throttle, loadcell = a.throttle, a.loadcell
     for j in range(_OUTER_DIV):
         t = t0_us + j * _TICK_US
         if (t // _TICK_US) % _THRUST_DIV == 0:
             if fast and not deliver_fast(k, f, t):
                 return False
-            thrust_tick(f, t, _THRUST_DT)
+            thrust_tick_on(a, t, _THRUST_DT)
         if world_tick(k, throttle, t, loadcell):
-            loadcell_round(f, t + _TICK_US, FS)
+            loadcell_round_on(a, t + _TICK_US, FS)
     return True
 
 

@@ -11,16 +11,18 @@ import math
 
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 from flightstack.control.pid import PidGains, pid_step
 from flightstack.types import Vec3
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def wrap_pi(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def attitude_step(
     setpoint: Vec3,
     angles: Vec3,

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 from flightstack.control import butterworth
 
 N_COEF = 5
@@ -22,7 +24,7 @@ def lowpass(cutoff_hz: float, fs_hz: float) -> np.ndarray:
     return np.array([sos[0, 0], sos[0, 1], sos[0, 2], sos[0, 4], sos[0, 5]])
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def bq_step(c, ic, z, iz, x):
     """x through the section with coefficients c[ic:ic+5] and state z[iz:iz+2]; the output."""
     y = c[ic] * x + z[iz]
@@ -31,7 +33,7 @@ def bq_step(c, ic, z, iz, x):
     return y
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def bq_hold(c, ic, z, iz, x):
     """Set the state so that a constant input x gives output x from now (a start without a transient)."""
     b0, b1, b2, a1, a2 = c[ic], c[ic + 1], c[ic + 2], c[ic + 3], c[ic + 4]

@@ -18,6 +18,8 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 
 def design(order: int, cutoff_hz: float, fs_hz: float) -> np.ndarray:
     """SOS coefficients (n_sections x 6) of a digital Butterworth low-pass.
@@ -76,7 +78,7 @@ def steady_state(sos: np.ndarray, value: float) -> np.ndarray:
     return zi * value
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def steady_state_into(sos, zi, x):
     """steady_state compiled, written into zi (n_sections x 2): each transposed-direct-form-II
     section's state for a constant input x, in closed form (for a start inside the compiled path)."""
@@ -88,7 +90,7 @@ def steady_state_into(sos, zi, x):
         x = y
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def sos_step(sos, zi, x):
     """One sample through cascaded biquads (transposed direct form II, scipy's sosfilt);
     updates `zi` (n_sections x 2) in place and returns the output."""

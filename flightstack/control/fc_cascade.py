@@ -30,6 +30,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 
 class RateGains(NamedTuple):
     kp: float  # N m s/rad
@@ -96,14 +98,14 @@ def design(inertia: float, tau_m: float, gyro_hz: float, dterm_hz: float, delay:
     return RateGains(kp, kp * w_c0 / 5.0, kp * tau_m, w_c / angle_ratio, float(w_c), float(pm))
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def angle_step(err, k_ang, rate_max):
     """Rate set-point (rad/s) for one axis' angle error (rad)."""
     r = k_ang * err
     return -rate_max if r < -rate_max else (rate_max if r > rate_max else r)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def rate_step(r_sp, w_f, d_f, integ, kp, ki, kd, ff, imax, dt, hold):
     """(torque N m, new integrator) of one axis: r_sp set-point, w_f filtered gyro rate (rad/s),
     d_f its low-passed derivative (rad/s^2); hold freezes the integrator (mixer saturated)."""
@@ -115,7 +117,7 @@ def rate_step(r_sp, w_f, d_f, integ, kp, ki, kd, ff, imax, dt, hold):
     return out, integ
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def seed_integrator(torque, r_sp, w_f, d_f, kp, kd, ff, imax):
     """The integrator that makes rate_step output `torque` now (a bumpless handover), limited."""
     i = torque - (kp * (r_sp - w_f) + ff * r_sp - kd * d_f)

@@ -28,6 +28,8 @@ from typing import NamedTuple
 
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 
 class IndiGains(NamedTuple):
     k_rate: float  # K_w, 1/s
@@ -41,7 +43,7 @@ def design(tau_m: float, ratio: float) -> IndiGains:
     return IndiGains(k_rate, k_rate / ratio)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def yaw_lead(w, lam, kq, res):
     """The yaw control effectiveness above the motor pole over the steady one, at rotor speed w rad/s.
     A rotor reacts on the body with its motor torque lambda i = kQ w^2 + I_r w', which follows the
@@ -52,7 +54,7 @@ def yaw_lead(w, lam, kq, res):
     return 1.0 + lam * lam / (2.0 * kq * res * w)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def indi_step(err, w_f, alpha_f, tau_f, inertia, k_rate, k_angle):
     """Torque (N m) of one axis: err angle error (rad), w_f filtered rate (rad/s), alpha_f its
     derivative (rad/s^2), tau_f the filtered torque the rotors make (N m)."""

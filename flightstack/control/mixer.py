@@ -23,6 +23,8 @@ from typing import NamedTuple
 
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 _SX = (1.0, -1.0, 1.0, -1.0)
 _SY = (1.0, -1.0, -1.0, 1.0)
 _SPIN = (1.0, 1.0, -1.0, -1.0)  # +1: CCW seen from above
@@ -44,7 +46,7 @@ class MixResult(NamedTuple):
     hold_thrust: bool  # collective shifted by saturation
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def quad_x(torque, thrust, arm, yaw_k, t_min, t_max, out):
     """Rotor thrusts (N) into out[0:4] for body torque (roll, pitch, yaw; N m) and collective (N)."""
     a = arm / math.sqrt(2.0)
@@ -76,7 +78,7 @@ def quad_x(torque, thrust, arm, yaw_k, t_min, t_max, out):
     return MixResult(c_fit, (sat_rp, sat_rp, sat_y), c_fit != c)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def rig(pitch_torque, thrust, xs, t_min, t_max, out):
     """Rotor thrusts (N) into out[0:n] for rotors at signed beam positions xs (m, n of them)."""
     n = xs.shape[0]

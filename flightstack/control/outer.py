@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.bundle import records
+from flightstack.bundle import FRAME_JIT, records
 from flightstack.control import failed_rotor as fr
 from flightstack.control import thrust_loop as tl
 from flightstack.control.attitude import attitude_step
@@ -133,7 +133,7 @@ def _gains(q, i):
     return PidGains(q[i], q[i + 1], q[i + 2], q[i + 3])
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def reset_integrators(o):
     for k in range(3):
         o.att_i[k] = 0.0
@@ -143,7 +143,7 @@ def reset_integrators(o):
     o.pos_hold[1] = 0.0
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def imu_in(outer, q, kx, kp, clock, inertial, t_us, roll, pitch, yaw, rates, accel):
     """An IMU sample (us, rad, rad/s and m/s^2 FRD tuples): the load cells' inertial correction,
     then the Kalman prediction to its time stamp (quad).
@@ -178,7 +178,7 @@ def imu_in(outer, q, kx, kp, clock, inertial, t_us, roll, pitch, yaw, rates, acc
         propagate_to(kx, kp, kclock, t_us, (roll, pitch, yaw), accel, q[Q_LIM + 1], q[Q_ACC_VAR], q[Q_BIAS_VAR])
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def mocap_in(outer, q, kx, kp, clock, t_us, position):
     """A mocap position (quad): starts the filter at the first frame, else fuses it at its exposure
     time t_us (kalman.fuse_at: on the filter's delayed horizon, the IMU samples since replayed; a
@@ -193,7 +193,7 @@ def mocap_in(outer, q, kx, kp, clock, t_us, position):
     fuse_at(kx, kp, kclock, position, t_us, q[Q_POS_VAR], q[Q_ACC_VAR], q[Q_BIAS_VAR])
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def power_in(outer, p, voltage):
     """A bus reading: the thrust loops' static map uses the measured voltage from now on (a
     non-positive or non-finite one is dropped)."""
@@ -203,7 +203,7 @@ def power_in(outer, p, voltage):
         p[tl.P_VBUS] = voltage
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _failed_rotor(o, q, kx, targets, base):
     """The failed-rotor law in place of position -> attitude -> mixer: it holds the position
     set-point (or, without one, the estimate's position with zero velocity) loosely."""
@@ -226,7 +226,7 @@ def _failed_rotor(o, q, kx, targets, base):
     o.coll = out.thrust
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def outer_step(o, q, kx, kclock, targets, base, t_us, dt):
     """One 100 Hz step: position (quad, with a set-point) -> attitude -> mixer; writes the per-rotor
     thrust targets and base thrusts (N) and the step's signals into `o`."""

@@ -12,6 +12,8 @@ from typing import NamedTuple
 
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 
 class PidGains(NamedTuple):
     kp: float
@@ -20,7 +22,7 @@ class PidGains(NamedTuple):
     imax: float  # integrator clamp, output units
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def pid_step(error: float, rate: float, integ: float, g: PidGains, dt: float, hold: bool) -> tuple[float, float]:
     """(output, new integrator). `rate` is d(measurement)/dt minus any set-point rate; `hold` freezes
     the integrator (the actuator downstream is saturated), which is how wind-up is prevented."""

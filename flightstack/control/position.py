@@ -18,6 +18,8 @@ from typing import NamedTuple
 
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 from flightstack.control.pid import PidGains, pid_step
 from flightstack.types import Vec3
 
@@ -41,7 +43,7 @@ class PositionOutput(NamedTuple):
     thrust_limited: bool  # ... and the z integrator
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def position_step(
     sp_pos: Vec3,
     sp_vel: Vec3,

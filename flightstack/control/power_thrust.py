@@ -37,8 +37,10 @@ import math
 
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
 
-@njit(cache=True)
+
+@njit(**FRAME_JIT)
 def winding_current(i_esc, throttle, vbus, omega, lam, res):
     """A: the motor's winding current from the ESC's DC-side current at the throttle it was made
     under. The telemetry cannot report a negative (braking) current, so a zero reading is a bound,
@@ -48,7 +50,7 @@ def winding_current(i_esc, throttle, vbus, omega, lam, res):
     return i_esc / max(throttle, 0.02)  # below 2 % throttle the DC current says nothing
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def aero_power(omega, i_m, wdot, lam, rotor_i, res, interval):
     """W: aerodynamic power of one rotor from its speed, its winding current at the end of a reply
     interval (s) and its acceleration over that interval (the speed's difference): the current
@@ -58,7 +60,7 @@ def aero_power(omega, i_m, wdot, lam, rotor_i, res, interval):
     return (lam * i_mean - rotor_i * wdot) * omega
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def thrust_from_power(omega, p_aero, kt, kq, kc, vh_gain):
     """N: thrust from speed (rad/s) and aerodynamic power (W) by momentum theory and linear inflow."""
     c0 = (kt + kc * vh_gain) * omega * omega

@@ -28,6 +28,8 @@ from typing import NamedTuple
 
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 
 class SpeedGains(NamedTuple):
     kp: float  # throttle per rad/s
@@ -52,18 +54,18 @@ def design(bandwidth: float, thrust: float, kt: float, kq: float, lam: float, re
     return SpeedGains(kp, kp / tau, tau, k_m)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def speed_target(thrust, kt):
     return math.sqrt(max(thrust, 0.0) / kt)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def reference_step(w_ref, w_target, a):
     """The reference one step on: the speed target through the motor's own lag (a = 1 - exp(-dt / tau_m))."""
     return w_ref + a * (w_target - w_ref)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def pi_step(e, ff, integ, kp, ki, imax, omin, omax, dt):
     """(throttle, new integrator) of a feed-forward + PI stage with clamped, conditional integration."""
     raw = ff + kp * e + integ

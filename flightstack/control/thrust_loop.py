@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.bundle import records
+from flightstack.bundle import FRAME_JIT, records
 from flightstack.control.butterworth import sos_step
 from flightstack.control.thrust_map import throttle_for_thrust, throttle_slope, thrust_for_throttle
 
@@ -88,30 +88,30 @@ def new_state(n_rotors: int) -> np.ndarray:
     return st
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _clip(x, lo, hi):
     """x within [lo, hi]; a NaN gives lo (every comparison with NaN is false: a plain clip passes it)."""
     return hi if x > hi else (x if x >= lo else lo)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def bypass_gain(base, p):
     """G of the bypass, 1/N: the closed loop's steady-state throttle gain at the operating thrust."""
     t0 = max(base, p[P_OPMIN])
     return throttle_slope(t0, p[P_KT], p[P_KQ], p[P_LAM], p[P_RES], p[P_VBUS])
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def feed_forward(thrust, p):
     return throttle_for_thrust(thrust, p[P_KT], p[P_KQ], p[P_LAM], p[P_RES], p[P_VBUS])
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _thrust_at(throttle, p):
     return thrust_for_throttle(throttle, p[P_KT], p[P_KQ], p[P_LAM], p[P_RES], p[P_VBUS])
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def loadcell_update(s, sos, zi, zr, thrust, fs):
     """One rotor's new load-cell sample (N) through the Butterworth filter (state zi), and its
     current target through the twin (state zr); holds both outputs and their rates in its state s
@@ -125,7 +125,7 @@ def loadcell_update(s, sos, zi, zr, thrust, fs):
     return y
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def thrust_step(s, p, enabled, target, base, dt):
     """One thrust-loop period for one rotor: returns the throttle (0..1) and updates its state s
     (a STATE record, st[i]).

@@ -14,8 +14,10 @@ import math
 
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
 
-@njit(cache=True)
+
+@njit(**FRAME_JIT)
 def throttle_for_thrust(thrust, kt, kq, lam, res, vbus):
     """Throttle (0..1, unclipped) that holds `thrust` N in steady state, calm air."""
     if thrust <= 0.0:
@@ -24,7 +26,7 @@ def throttle_for_thrust(thrust, kt, kq, lam, res, vbus):
     return (lam * w + res * kq / lam * w * w) / vbus
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def throttle_slope(thrust, kt, kq, lam, res, vbus):
     """d throttle / d thrust of the static map at `thrust` (> 0), 1/N."""
     w = math.sqrt(thrust / kt)
@@ -32,7 +34,7 @@ def throttle_slope(thrust, kt, kq, lam, res, vbus):
     return (lam + 2.0 * res * kq / lam * w) * dw_dt / vbus
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def thrust_for_throttle(throttle, kt, kq, lam, res, vbus):
     """Inverse of `throttle_for_thrust`: steady-state thrust at a throttle (for tests and checks)."""
     if throttle <= 0.0:

@@ -31,6 +31,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 from flightstack.commander.modes import Mode
 from flightstack.control import outer as ol
 from flightstack.health import loadcell as lc
@@ -63,7 +65,7 @@ def verdict_kind(code: int) -> str:
     return "motor" if code == lc.MOTOR else "cell"
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def drop_to_bypass(st, enabled, i):
     """Rotor i to the bypass: from the static map at once, not through the handover offset a
     TFB_ENABLE switch keeps, since the loop's last output was computed from bad readings (a cell
@@ -76,7 +78,7 @@ def drop_to_bypass(st, enabled, i):
         s.integ = 0.0
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def rotor_action(det, st, enabled, o, q, i):
     """The action of rotor i's latched verdict (det[i].fault; nothing while OK)."""
     code = det[i].fault

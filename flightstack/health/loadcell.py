@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit, typeof, types
 
-from flightstack.bundle import records
+from flightstack.bundle import FRAME_JIT, records
 from flightstack.control import thrust_loop as tl
 from flightstack.control.thrust_map import thrust_for_throttle
 from flightstack.params import ParamTable
@@ -100,7 +100,7 @@ def thresholds(params: ParamTable, out: np.ndarray | None = None) -> np.ndarray:
 LATCH_SIGNATURE = types.int64(typeof(np.zeros(1, DET)), types.int64, types.int64, types.int64)
 
 
-@njit(LATCH_SIGNATURE, cache=True)
+@njit(LATCH_SIGNATURE, **FRAME_JIT)
 def latch(d, i, code, t_us):
     """Rotor i's verdict `code` at t_us unless one is latched already; returns the latched verdict."""
     if d[i].fault == OK:
@@ -109,7 +109,7 @@ def latch(d, i, code, t_us):
     return int(d[i].fault)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def _bits(x):
     n = 0
     while x:
@@ -118,7 +118,7 @@ def _bits(x):
     return n
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def check_reading(d, i, q, p, t_us, reading, inertial, throttle):
     """Rotor i's (its row of d) reading (N, as the ADC gave it) at `t_us`, the moving mass's inertial force (N, added back
     for the thrust comparison only: range, repeats and jumps are the ADC's), the rotor at `throttle`
@@ -179,7 +179,7 @@ def check_reading(d, i, q, p, t_us, reading, inertial, throttle):
     return OK
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def stale(q_enable, q_stale, fault, seen, t_last, t_us):
     """True once a sound cell (verdict `fault` OK), checked (q_enable) and read at least once (seen),
     has had no reading since t_last for more than q_stale s. Scalars: the check runs for every rotor
@@ -188,7 +188,7 @@ def stale(q_enable, q_stale, fault, seen, t_last, t_us):
     return q_enable >= 0.5 and fault == OK and seen != 0.0 and (t_us - t_last) * 1e-6 > q_stale
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def check_fresh(d, i, q, t_us):
     """At the thrust-loop rate, rotor i (its row of d): STALE once no reading arrived for LC_FS_STALE
     (after the first). Returns the verdict."""

@@ -47,6 +47,8 @@ import math
 
 from numba import njit
 
+from flightstack.bundle import FRAME_JIT
+
 from flightstack import scheduler
 from flightstack.control import outer as ol
 from flightstack.control import thrust_loop as tl
@@ -60,14 +62,14 @@ M_FR, M_N, M_AFR, M_TMIN, M_IXX, M_TAU = range(6)
 SPEED_FRESH_US = float(scheduler.FRAME_US)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def reads_low(model, meas, q_mot):
     """True when a reading `meas` (N, inertial force added) is below MOT_FS_FR of a `model` thrust
     (N) above MOT_FS_TMIN."""
     return model >= q_mot[M_TMIN] and meas < q_mot[M_FR] * model
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def consistent(model, meas, alpha, hub, q_mot):
     """True when a reading `meas` (N, inertial force added) against the lagged model thrust `model`
     (N) and the latest angular acceleration alpha (rad/s^2 roll, pitch) both say the rotor at hub
@@ -80,7 +82,7 @@ def consistent(model, meas, alpha, hub, q_mot):
     return alpha[0] * ex + alpha[1] * ey >= q_mot[M_AFR] * (ex * ex + ey * ey)
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def speed_lost(model, w, stamp, seen, kt, fr, t_us):
     """True unless the rotor's ESC speed w (rad/s, its reply stamped `stamp` us; `seen` 1 once read)
     is fresh at t_us and its thrust on the static map, kT w^2, reaches MOT_FS_FR (`fr`) of the
@@ -91,7 +93,7 @@ def speed_lost(model, w, stamp, seen, kt, fr, t_us):
     return kt * w * w < fr * model
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def lag_throttles(o, tau, throttle, t_us):
     """Each rotor's commanded throttle through the motor's first-order lag `tau` (s; 0: none) over
     the time since the last round (the first round starts from rest, as the motors do). Every round,
@@ -110,7 +112,7 @@ def lag_throttles(o, tau, throttle, t_us):
     o.mot_t = t_us
 
 
-@njit(cache=True)
+@njit(**FRAME_JIT)
 def check_round(o, q, det, p, readings, inertial, rs, held_t, t_us):
     """A load-cell round (N; NaN: that ADC did not answer) of an armed quad: counts each rotor's
     successive consistent readings; at MOT_FS_N the rotor gets the MOTOR verdict. Returns that

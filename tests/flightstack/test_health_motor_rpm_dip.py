@@ -56,7 +56,7 @@ def _replay(d: dict, speed: bool) -> tuple[list[tuple[int, float]], np.ndarray, 
         a.rotor["w"], a.rotor["stamp"] = d["w"][k], d["stamp"][k]
         a.rotor["wseen"] = d["wseen"][k] if speed else 0.0
         before = a.lc_det["fault"].copy()
-        health_round(fc.frame, float(t))
+        health_round(a, float(t))  # the stage takes the frame's arrays as a named tuple (FastPath: the same names)
         lagged.append(o["mot_u"][:4].copy())
         runs.append(o["mot_n"][:4].copy())
         verdicts += [(i, t * 1e-6) for i in range(4) if before[i] == lc.OK and a.lc_det["fault"][i] != lc.OK]
