@@ -22,7 +22,8 @@ from sitl.world import KERNEL_FIELDS, make_kernel
 precompile._intake()
 entries = (lockstep.deliver, lockstep.deliver_fast, lockstep.deliver_gated, lockstep._visible_end)
 before = [len(e.signatures) for e in entries]
-k = make_kernel(**{name: np.zeros((4,) * ndim, dtype) for name, dtype, ndim in KERNEL_FIELDS})  # every ring empty
+# every ring empty; 16 a side: wider than every index the intake reads (reads has 5 rows, a ring state its count)
+k = make_kernel(**{name: np.zeros((16,) * ndim, dtype) for name, dtype, ndim in KERNEL_FIELDS})
 f = FlightController("quad", make_param_table("quad")).frame
 compiled = []
 class Listener(event.Listener):
