@@ -5,10 +5,6 @@ child with a cold cache of its own (NUMBA_CACHE_DIR), on a kernel of empty rings
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 _PROBE = """
 import numpy as np
 from numba.core import event
@@ -40,12 +36,8 @@ print(sorted(set(compiled) & {e.py_func.__qualname__ for e in entries}) or "none
 """
 
 
-def test_the_intake_is_compiled_for_the_locksteps_own_calls(tmp_path):
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    env.pop("NUMBA_DISABLE_JIT", None)
-    done = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-2000:]
-    before, got, again = done.stdout.splitlines()
+def test_the_intake_is_compiled_for_the_locksteps_own_calls(run_cold):
+    before, got, again = run_cold(_PROBE, timeout=600)
     assert before.split() == ["1", "1", "2", "1"]  # deliver_gated: without the mocap input (deliver's) and with it
     assert got.split() == ["True", "True", "True"]  # empty rings: nothing to read, no overrun
     assert again == "none"

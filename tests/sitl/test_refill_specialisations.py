@@ -6,10 +6,6 @@ kernel of small blocks, each half used."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 _PROBE = """
 import numpy as np
 from sitl.environment.noise import refill_rows
@@ -31,12 +27,8 @@ print(len(_refill_if_due.signatures), len(refill_rows.signatures))
 """
 
 
-def test_the_nine_blocks_refill_through_one_specialisation(tmp_path):
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    env.pop("NUMBA_DISABLE_JIT", None)
-    done = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-2000:]
-    bad, counts, specialisations = done.stdout.splitlines()
+def test_the_nine_blocks_refill_through_one_specialisation(run_cold):
+    bad, counts, specialisations = run_cold(_PROBE, timeout=300)
     assert bad == "-1"  # no block overran
     # every cursor back to 0, and in each block the 2 used rows of 2 columns drawn anew (9 x 4 normals)
     assert counts.split() == ["0", "36"]
