@@ -30,8 +30,7 @@ The bundle (`make_frame`, fields FRAME_FIELDS) is one argument for the compiled 
 its arrays as one named tuple of the same names (`frame_arrays`, FrameArrays), compiled without
 reference counting (FRAME_JIT); `outer_stage(f, ...)`, `thrust_tick(f, ...)` and
 `loadcell_round(f, ...)` take the bundle, the lockstep reads the tuple once a frame and calls the
-`*_on` stages. Its state fields
-are record arrays of the named layouts (thrust_loop.STATE, outer.OUTER, kalman.CLOCK,
+`*_on` stages. Its state fields are record arrays of the named layouts (thrust_loop.STATE, outer.OUTER, kalman.CLOCK,
 loadcell.DET, thrust_sum.SUM, modes.LAW_STATE and ROTOR: docs/architecture.md, "State layout"); a
 layout of one is passed to the stages as its record (f.outer[0]); the parameter arrays keep their
 index constants.

@@ -6,9 +6,10 @@ second. A cold first trial used to compile all of it in each of its two vehicles
 same work. Here, before the vehicles start, the cold cache is filled by two processes that split
 the work: one compiles the world's tick (physics, environment, sensors) and the FC gyro / ESC
 switch, the other the controller's compiled path through its typed API (intake, estimator, outer
-step, thrust loops, load-cell checks, the FC gyro and ESC intake) and then, as it finishes first,
-the lockstep's intake (`deliver`, `deliver_fast`, the SITL mocap input's `deliver_gated`, with
-their world-side callees), compiled for the types the lockstep passes. Then one of them compiles
+step, thrust loops, load-cell checks, the FC gyro and ESC intake) and then, on the controller's
+intake functions it has just compiled, the lockstep's intake (`deliver`, `deliver_fast`, the SITL
+mocap input's `deliver_gated`, with their world-side callees), compiled for the types the
+lockstep passes. Then one of them compiles
 what joins the two halves, from their cache: the lockstep frame (`run_frame`), the only compiled
 entry of a vehicle (sitl.process.build_sim) besides the intake and the World's and the
 controller's own; once, not in each of the trial's two vehicles as they start side by side, while
@@ -88,8 +89,10 @@ def _intake() -> None:
     state; their world-side callees, the rings' visibility and the mocap checks `accept`), compiled
     for the types the lockstep calls them with (the world kernel's and the frame's structref types,
     their fields' types) rather than run: running them needs a World, whose kernel only the world's
-    half builds. After the controller's half, in its process, which finishes first: the join is
-    then run_frame alone. With NUMBA_DISABLE_JIT there is nothing to compile."""
+    half builds. After the controller's half, in its process: the intake's callees there are the
+    controller's intake functions (imu_in, mocap_in, power_in, gyro_intake, esc_intake) that half
+    has just compiled, not compiled again; the join is then run_frame alone. With
+    NUMBA_DISABLE_JIT there is nothing to compile."""
     from flightstack.frame import FRAME_TYPE
     from sitl.lockstep import _visible_end, deliver, deliver_fast, deliver_gated
     from sitl.mocap_accept import accept

@@ -17,8 +17,8 @@ borrowed for the call's duration, which is safe for any caller's arrays. `plant_
 the fast-math licence (sitl/fastmath.py) then rounds differently (docs/architecture.md "Keeping the
 compiled path cheap").
 
-Ownership stays with Python: World keeps the numpy arrays (World.kernel_arrays, and the kernel's
-proxy holds them too), which outlive every compiled call that reads the kernel. With
+Ownership stays with Python: the kernel's proxy holds the numpy arrays (world.make_kernel; World
+keeps them too, World.kernel_arrays), which outlive every compiled call that reads the kernel. With
 NUMBA_DISABLE_JIT the function is the identity.
 """
 

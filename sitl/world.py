@@ -141,7 +141,7 @@ class WorldKernelType(nbtypes.StructRef):
 
 class WorldKernel(structref.StructRefProxy):
     """World.kernel seen from Python: a handle that compiled calls take as one argument. Its fields
-    are views without a reference count (sitl.borrowed); `arrays` (set by World) owns them."""
+    are views without a reference count (sitl.borrowed); `arrays` (set by make_kernel) owns them."""
 
 
 KERNEL_TYPE = bundle_type(WorldKernelType, KERNEL_FIELDS)
@@ -168,7 +168,17 @@ def _new_kernel(x, p, g, a, b, work, vrs_noise, vrs_state, thr, clock, wind_air,
     return k
 
 
-make_kernel = bundle_maker(WorldKernelType, WorldKernel, KERNEL_FIELDS, _new_kernel)
+_make_kernel = bundle_maker(WorldKernelType, WorldKernel, KERNEL_FIELDS, _new_kernel)
+
+
+def make_kernel(**arrays):
+    """The world kernel over `arrays` (bundle_maker's checks). Its fields are views without a
+    reference count (sitl.borrowed), so its proxy keeps the arrays for as long as it lives: a kernel
+    made from temporaries would otherwise read freed memory."""
+    k = _make_kernel(**arrays)
+    if isinstance(k, WorldKernel):  # (with NUMBA_DISABLE_JIT a namespace of the arrays themselves)
+        k.arrays = arrays
+    return k
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -423,8 +433,6 @@ class World:
         )  # fmt: skip
         self.kernel_arrays = {name: arrays[name] for name, _, _ in KERNEL_FIELDS}  # in the bundle's order
         self.kernel = make_kernel(**self.kernel_arrays)
-        if isinstance(self.kernel, WorldKernel):  # it holds unowned views (sitl.borrowed): its proxy keeps the arrays
-            self.kernel.arrays = self.kernel_arrays
         # (block, state whose [0] is the block's cursor), see sitl.environment.noise
         self._noise = [(pl.vrs, pl.vrs_state)] + [
             (m.noise, m.state) for m in (self.fan, self.wind, self.loadcells, self.imu, self.mocap, self.power, self.fc_gyro, self.esc)

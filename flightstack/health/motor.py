@@ -47,9 +47,8 @@ import math
 
 from numba import njit
 
-from flightstack.bundle import FRAME_JIT
-
 from flightstack import scheduler
+from flightstack.bundle import FRAME_JIT
 from flightstack.control import outer as ol
 from flightstack.control import thrust_loop as tl
 from flightstack.control.thrust_map import thrust_for_throttle

@@ -41,3 +41,20 @@ def test_the_bundle_shares_the_arrays():
     t = w.t_us
     world_tick(w.kernel, np.array([0.3]), t, np.zeros(1))
     assert clock[0] == t + 1000 and w.t_us == t + 1000
+
+
+def test_the_kernel_keeps_its_arrays_alive():
+    # its fields are unowned views (sitl/borrowed.py): a kernel made from temporaries must own them,
+    # or compiled reads of it would see freed memory (a test's kernel of np.zeros read garbage once)
+    import gc
+    import weakref
+
+    a = _arrays()
+    clock = weakref.ref(a["clock"])
+    k = make_kernel(**a)
+    del a
+    gc.collect()
+    assert clock() is not None
+    del k
+    gc.collect()
+    assert clock() is None
