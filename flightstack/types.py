@@ -8,18 +8,24 @@ Conventions (one for the whole project; see docs/architecture.md):
 - Per-rotor values are tuples ordered by rotor index (ArduCopter quad-X numbering for the quad:
   0 front-right, 1 rear-left, 2 front-left, 3 rear-right; for a rig, 0 is the rotor on the +x
   end of the beam and 1 the rotor on the -x end).
+
+The sensor samples (ImuSample ... EscSample) are typing.NamedTuples, the rest frozen, slotted
+dataclasses: the world's polls build hundreds of samples a simulated second, and a NamedTuple is
+made from its values in one C call (new_sample) where a frozen dataclass sets each field from
+Python (~2x the cost even through fast_maker). Both are immutable and read by field name; a
+NamedTuple is also a tuple (it compares equal to a plain tuple of the same values).
 """
 
 from __future__ import annotations
 
 from dataclasses import MISSING, dataclass, fields
+from typing import NamedTuple
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
 
-@dataclass(frozen=True, slots=True)
-class ImuSample:
+class ImuSample(NamedTuple):
     """Fused attitude and rates (BNO055-style), at the IMU rate."""
 
     t_us: int
@@ -30,8 +36,7 @@ class ImuSample:
     accel: Vec3  # specific force, m/s^2, FRD (gravity not removed: at rest about (0, 0, -9.81))
 
 
-@dataclass(frozen=True, slots=True)
-class MocapSample:
+class MocapSample(NamedTuple):
     """One motion-capture pose, stamped with the time the frame was exposed (not delivered)."""
 
     t_us: int
@@ -39,8 +44,7 @@ class MocapSample:
     q: Quat  # body FRD -> NED
 
 
-@dataclass(frozen=True, slots=True)
-class LoadCellSample:
+class LoadCellSample(NamedTuple):
     """Tared thrust reading of every rotor's load cell from one ADC conversion round."""
 
     t_us: int
@@ -48,8 +52,7 @@ class LoadCellSample:
     healthy: tuple[bool, ...]  # False when the cell reads saturated, stuck or absent
 
 
-@dataclass(frozen=True, slots=True)
-class PowerSample:
+class PowerSample(NamedTuple):
     """INA226-style bus reading."""
 
     t_us: int
@@ -57,8 +60,7 @@ class PowerSample:
     current: float  # A
 
 
-@dataclass(frozen=True, slots=True)
-class GyroSample:
+class GyroSample(NamedTuple):
     """The flight controller's MEMS gyro (ICM-42688-P class), at its output data rate (the FC
     cascade's and INDI's rate measurement)."""
 
@@ -66,8 +68,7 @@ class GyroSample:
     rates: Vec3  # body rates p, q, r, rad/s, FRD
 
 
-@dataclass(frozen=True, slots=True)
-class EscSample:
+class EscSample(NamedTuple):
     """One round of bidirectional-DShot ESC telemetry replies, every rotor's; a lost reply is NaN in
     all three of its rotor's values."""
 
@@ -130,14 +131,20 @@ class MotorCommands:
     throttle: tuple[float, ...]
 
 
+# new_sample(SampleType, values): the sensor sample of the tuple `values` (every field, in order) in
+# one C call, as the sensors' `samples` build them from ring rows; unlike SampleType(*values) or
+# SampleType._make it does not check the count, which the sensors' row layouts fix (their tests pin it)
+new_sample = tuple.__new__
+
+
 def fast_maker(cls):
     """A positional constructor of the frozen, slotted dataclass `cls` (every field, in order) that
     makes the very instance `cls(...)` makes (its type, fields, equality, immutability) at ~40 % of
     the generated __init__'s cost: that __init__ sets each field through
     `object.__setattr__(self, name, value)`, a lookup of the name per field; this sets each slot
-    through its own descriptor. For the samples built by the hundred from sensor rings
-    (sitl/sensors); only for classes with nothing to run at construction (no __post_init__, no
-    defaults to fill in), which it checks."""
+    through its own descriptor. For the world's Truth, made on every call (the sensor samples,
+    built by the hundred, are NamedTuples: new_sample); only for classes with nothing to run at
+    construction (no __post_init__, no defaults to fill in), which it checks."""
     params = getattr(cls, "__dataclass_params__", None)
     if params is None or not params.frozen or "__slots__" not in cls.__dict__:
         raise TypeError(f"{cls.__name__}: fast_maker needs a frozen dataclass with slots")

@@ -22,7 +22,7 @@ from statistics import NormalDist
 import numpy as np
 from numba import njit
 
-from flightstack.types import EscSample, fast_maker
+from flightstack.types import EscSample, new_sample
 from sitl.borrowed import NO_NRT
 from sitl.config import ConfigError, Spec, load_config
 from sitl.physics import layout as L
@@ -48,7 +48,6 @@ N_STATE = N_HEADER
 CH = 3  # per rotor: speed rad/s, current A, voltage V
 RING_VALUES = 2  # ring row: stamp, visible, then CH values per rotor (MAX_ROTORS)
 RING_COLS = RING_VALUES + CH * L.MAX_ROTORS
-_make = fast_maker(EscSample)
 NOISE_COLS = CH * L.MAX_ROTORS  # per rotor: dropout uniform, current, voltage
 
 
@@ -121,5 +120,5 @@ class EscTelemetry(SampledSensor):
     def samples(self, rows) -> list[EscSample]:
         """Reply rounds of ring rows, stamped with the instant they describe (lost: NaN)."""
         end = RING_VALUES + CH * self.n_rotors  # rotor-major: speed, current, voltage of rotor 0, ...
-        return [_make(int(r[0]), tuple(r[RING_VALUES:end:CH]), tuple(r[RING_VALUES + 1 : end : CH]), tuple(r[RING_VALUES + 2 : end : CH]))
+        return [new_sample(EscSample, (int(r[0]), tuple(r[RING_VALUES:end:CH]), tuple(r[RING_VALUES + 1 : end : CH]), tuple(r[RING_VALUES + 2 : end : CH])))
                 for r in rows.tolist()]  # fmt: skip

@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.types import GyroSample, fast_maker
+from flightstack.types import GyroSample, new_sample
 from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
@@ -35,7 +35,6 @@ S_BIAS = N_HEADER  # per-axis bias (3), drawn at construction
 N_STATE = S_BIAS + 3
 RING_RATES = 2  # ring row: stamp, visible, p, q, r (rad/s)
 RING_COLS = RING_RATES + 3
-_make = fast_maker(GyroSample)
 
 
 def load_fc_gyro_params(name: str = "fc_gyro", overrides: dict | None = None) -> np.ndarray:
@@ -76,5 +75,5 @@ class FcGyro(SampledSensor):
 
     def samples(self, rows) -> list[GyroSample]:
         """Samples of ring rows, stamped with the instant they describe."""
-        return [_make(int(t), (p, q, r)) for t, _, p, q, r in rows.tolist()]
+        return [new_sample(GyroSample, (int(t), (p, q, r))) for t, _, p, q, r in rows.tolist()]
 

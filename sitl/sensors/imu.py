@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.types import ImuSample, fast_maker
+from flightstack.types import ImuSample, new_sample
 from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
@@ -48,7 +48,6 @@ N_STATE = S_BIAS + N_CH
 
 RING_VALUES = 2  # ring row: stamp, visible, the 9 channels
 RING_COLS = RING_VALUES + N_CH
-_make = fast_maker(ImuSample)
 
 
 def load_imu_params(name: str = "imu", overrides: dict | None = None) -> np.ndarray:
@@ -120,7 +119,7 @@ class Imu(SampledSensor):
 
     def samples(self, rows) -> list[ImuSample]:
         """Samples of ring rows, stamped with the instant they describe (fields by position: t_us,
-        roll, pitch, yaw, rates, accel; fast_maker: the generated __init__ costs ~2.5x; the row
-        unpacked in the loop's target, ~20 % less than indexing it)."""
-        return [_make(int(t), roll, pitch, yaw, (p, q, r), (ax, ay, az))
+        roll, pitch, yaw, rates, accel; flightstack.types.new_sample; the row unpacked in the
+        loop's target, ~20 % less than indexing it)."""
+        return [new_sample(ImuSample, (int(t), roll, pitch, yaw, (p, q, r), (ax, ay, az)))
                 for t, _, roll, pitch, yaw, p, q, r, ax, ay, az in rows.tolist()]  # fmt: skip

@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.types import LoadCellSample, fast_maker
+from flightstack.types import LoadCellSample, new_sample
 from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.fastmath import FASTMATH
@@ -78,7 +78,6 @@ TWO_PI = 2.0 * math.pi
 RING_THRUST = 2
 RING_HEALTHY = RING_THRUST + MAX_ROTORS
 RING_COLS = RING_HEALTHY + MAX_ROTORS
-_make = fast_maker(LoadCellSample)
 NOISE_COLS = 2 * MAX_ROTORS  # white noise and drift increment per cell
 
 
@@ -247,4 +246,4 @@ class LoadCells(SampledSensor):
         return tuple([v != 0.0 for v in row[RING_HEALTHY : RING_HEALTHY + self.n]])
 
     def _sample(self, row: list[float]) -> LoadCellSample:
-        return _make(int(row[0]), tuple(row[RING_THRUST : RING_THRUST + self.n]), self.healthy_of(row))
+        return new_sample(LoadCellSample, (int(row[0]), tuple(row[RING_THRUST : RING_THRUST + self.n]), self.healthy_of(row)))

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.types import MocapSample, fast_maker
+from flightstack.types import MocapSample, new_sample
 from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.environment.noise import normal_to_uniform, take_row
@@ -38,7 +38,6 @@ N_STATE = N_HEADER
 NOISE_COLS = 7  # position (3), rotation (3), drop decision (1)
 RING_POS, RING_Q = 2, 5  # ring row: stamp, visible, position (3), q (4)
 RING_COLS = 9
-_make = fast_maker(MocapSample)
 
 
 def load_mocap_params(name: str = "mocap", overrides: dict | None = None) -> np.ndarray:
@@ -107,4 +106,5 @@ class Mocap(SampledSensor):
 
     def samples(self, rows) -> list[MocapSample]:
         """Frames of ring rows, stamped with their exposure time (fields by position: t_us, position, q)."""
-        return [_make(int(t), (x, y, z), (qw, qx, qy, qz)) for t, _, x, y, z, qw, qx, qy, qz in rows.tolist()]
+        return [new_sample(MocapSample, (int(t), (x, y, z), (qw, qx, qy, qz)))
+                for t, _, x, y, z, qw, qx, qy, qz in rows.tolist()]  # fmt: skip

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from flightstack.types import PowerSample, fast_maker
+from flightstack.types import PowerSample, new_sample
 from sitl.borrowed import NO_NRT
 from sitl.config import Spec, load_config
 from sitl.sensors.clock import N_HEADER, SampledSensor, check_rate, open_sample
@@ -37,7 +37,6 @@ N_STATE = N_HEADER
 NOISE_COLS = 2
 RING_V, RING_I = 2, 3  # ring row: stamp, visible, voltage, current
 RING_COLS = 4
-_make = fast_maker(PowerSample)
 
 
 def load_power_params(name: str = "power", overrides: dict | None = None) -> np.ndarray:
@@ -85,4 +84,4 @@ class PowerMonitor(SampledSensor):
     def samples(self, rows) -> list[PowerSample]:
         """Readings of ring rows, stamped with the instant they describe (fields by position: t_us,
         voltage, current)."""
-        return [_make(int(t), v, i) for t, _, v, i in rows.tolist()]
+        return [new_sample(PowerSample, (int(t), v, i)) for t, _, v, i in rows.tolist()]

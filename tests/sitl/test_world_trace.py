@@ -12,7 +12,6 @@ compiler or CPU may change. If a physics or numerics change is intended, record 
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,7 @@ RTOL, ATOL = 1e-9, 1e-12
 
 def _numbers(sample) -> list[float]:
     out = []
-    for v in dataclasses.astuple(sample):
+    for v in sample:  # a sensor sample is a NamedTuple: its fields in order
         out.extend(float(x) for x in (v if isinstance(v, tuple) else (v,)))
     return out
 
