@@ -90,7 +90,7 @@ from sitl.physics.plant import Plant, plant_outputs, plant_tick
 from sitl.physics.quaternion import euler, rotate
 from sitl.physics.rotor import hover_induced, translational_inflow_drop
 from sitl.physics.vehicle import VEHICLE_FILES, load_vehicle
-from sitl.sensors.clock import H_COUNT, H_NEXT, clock_running, start_clock, stop_clock
+from sitl.sensors.clock import H_COUNT, H_NEXT, clock_running, start_clock, stop_clock, visible_rows
 from sitl.sensors.esc import P_RATE as ESC_RATE
 from sitl.sensors.esc import EscTelemetry, esc_sample, load_esc_params
 from sitl.sensors.fc_gyro import P_RATE as GYRO_RATE
@@ -329,6 +329,37 @@ def refill_noise(kernel, pcg):
     return -1
 
 
+@njit(cache=True)
+def drain_counts(kernel, t_us, out):
+    """World.sync's check of the delivered sensors' rings in one compiled call: out[s] (READ_*
+    order) is the number of rows to drain from ring s, those visible by t_us (visible_rows) if
+    at least half of the ring is unread, else 0; -1 for a ring that overran (Delivery.take raises)."""
+    k = kernel
+    rings = ((k.imu_r, k.imu_s), (k.moc_r, k.moc_s), (k.pow_r, k.pow_s), (k.gyr_r, k.gyr_s), (k.esc_r, k.esc_s))
+    for s in range(len(rings)):
+        ring, state = rings[s]
+        read = k.reads[s]
+        out[s] = 0
+        if 2 * (np.int64(state[H_COUNT]) - read) >= ring.shape[0]:
+            out[s] = visible_rows(ring, state, np.int64(H_COUNT), read, t_us)  # (int64: the one specialisation Delivery.take uses too)
+
+
+@njit(cache=True)
+def discard_rows(kernel):
+    """World.place's drop of the delivered sensors' unread rows in one compiled call: each read
+    cursor (READ_* order) set to its ring's write count, up to the first ring that overran (more
+    rows unread than it holds, Delivery.discard raises), whose index is returned; else -1."""
+    k = kernel
+    rings = ((k.imu_r, k.imu_s), (k.moc_r, k.moc_s), (k.pow_r, k.pow_s), (k.gyr_r, k.gyr_s), (k.esc_r, k.esc_s))
+    for s in range(len(rings)):
+        ring, state = rings[s]
+        written = np.int64(state[H_COUNT])
+        if written - k.reads[s] > ring.shape[0]:
+            return s
+        k.reads[s] = written
+    return -1
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def run_ticks(kernel, throttle, t_us, n_ticks, loadcell_out):
     """n_ticks world ticks at constant throttle from t_us (the plant alone)."""
@@ -443,6 +474,7 @@ class World:
         self._delivered = {"imu": self.imu, "mocap": self.mocap, "power": self.power, "fc_gyro": self.fc_gyro,
                            "esc": self.esc}
         self._pending: dict[str, list[np.ndarray]] = {name: [] for name in self._delivered}  # drained row blocks
+        self._drain = np.zeros(len(self._delivered), dtype=np.int64)  # drain_counts' output, in READ_* order
         self._loadcell = np.zeros(v.n_rotors)
         if vehicle != "quad":
             self.plate.place(self._hub0_level(), v.state0[L.X_POS : L.X_POS + 3], (0.0, 1.0, 0.0))
@@ -510,11 +542,12 @@ class World:
         # pending list so that it never overruns when nobody polls (the plant alone); as raw rows
         # in one copy, made samples only if polled (the FC gyro and ESC rows the plant alone
         # drains, 1500 a second, cost ~3x its ticks as samples)
-        for name, sensor in self._delivered.items():
-            if 2 * _unread(sensor) >= sensor.ring.shape[0]:
-                rows = sensor.delivery.take(self.t_us)
-                if len(rows):
-                    self._pending[name].append(rows)
+        drain_counts(self.kernel, self.t_us, self._drain)
+        for (name, sensor), k in zip(self._delivered.items(), self._drain.tolist()):
+            if k > 0:
+                self._pending[name].append(sensor.delivery.take_rows(k))
+            elif k < 0:
+                sensor.delivery.take(self.t_us)  # raises: the overrun
         # load-cell rounds (320 Hz, the fast path reads them through loadcell_out) are converted
         # only when polled; rounds older than half the ring are dropped unseen
         d = self.loadcells.delivery
@@ -570,21 +603,23 @@ class World:
         if self.vehicle != "quad":
             raise ValueError("only the free-flying quad can be placed; a rig turns about its pivot")
         pos = np.asarray(position, dtype=np.float64)
-        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+        p = pos.tolist()  # (the checks and writes on Python floats: numpy's per-call costs were most of a place)
+        if pos.shape != (3,) or not all(map(math.isfinite, p)):
             raise ValueError(f"position must be a finite NED 3-vector, got {position!r}")
         x = self.plant.x
-        x[L.X_POS : L.X_POS + 3] = pos
-        x[L.X_VEL : L.X_VEL + 3] = 0.0
-        x[L.X_Q : L.X_Q + 4] = (np.cos(yaw / 2.0), 0.0, 0.0, np.sin(yaw / 2.0))  # about NED z (down)
-        x[L.X_RATE : L.X_RATE + 3] = 0.0
+        # position, velocity, attitude (about NED z, down), rates: x[X_POS : X_RATE + 3] in one write
+        x[L.X_POS : L.X_RATE + 3] = [*p, 0.0, 0.0, 0.0, float(np.cos(yaw / 2.0)), 0.0, 0.0, float(np.sin(yaw / 2.0)), 0.0, 0.0, 0.0]
         if rotor_speed is not None:
             x[L.X_OMEGA : L.X_OMEGA + self.n_rotors] = rotor_speed
         pl = self.plant
         plant_outputs(x, pl.throttle, pl.p, pl.g, pl.a, pl.b, pl.work, 0.0)  # no finite-difference kick
         self._fan_shape[L.MAX_ROTORS] = 0.0  # the held disc averages were of the old pose
-        for name, sensor in self._delivered.items():  # samples measured before are not of this pose
-            sensor.delivery.discard()
-            self._pending[name].clear()
+        # samples measured before are not of this pose: every ring's rows dropped unread
+        overran = discard_rows(self.kernel)
+        for pending in self._pending.values():
+            pending.clear()
+        if overran >= 0:
+            list(self._delivered.values())[overran].delivery.discard()  # raises: the overrun
 
     # --- environment knobs ---------------------------------------------------------------------
 

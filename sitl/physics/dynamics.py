@@ -270,11 +270,14 @@ def derivative(x, throttle, p, g, a, dx, w):
     else:
         m = p[P_MASS]
         ax, ay, az = rotate(x, X_Q, fx, fy, fz)
-        air_x = air_y = air_z = 0.0
-        for i in range(n):
-            air_x += a[i, A_AIR] / n
-            air_y += a[i, A_AIR + 1] / n
-            air_z += a[i, A_AIR + 2] / n
+        air_x = air_y = air_z = 0.0  # the rotors' mean air: summed, then one division per axis
+        for i in range(n):  # (not one per rotor; the same bits for n = 1, 2, 4, powers of 2)
+            air_x += a[i, A_AIR]
+            air_y += a[i, A_AIR + 1]
+            air_z += a[i, A_AIR + 2]
+        air_x /= n
+        air_y /= n
+        air_z /= n
         for k in range(3):
             dx[X_POS + k] = x[X_VEL + k]
         dx[X_VEL] = (ax - p[P_DRAG] * (x[X_VEL] - air_x)) / m

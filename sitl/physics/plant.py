@@ -87,6 +87,8 @@ def plant_outputs(x, throttle, p, g, a, b, work, dt):
     (float64[NW, NWC], its row W_ROT the rotors' lanes: dynamics.rotors_aero)."""
     n = g.shape[0]
     differentiate = dt > 0.0
+    inv_dt = 1.0 / dt if differentiate else 0.0  # one division for the 3 (n + 1) differences (fast-math's
+    # arcp made that of each rotor's three already: the same bits)
     hold_inputs(x, p, g, a)
     vbus = bus_voltage(p, throttle, x, n)
     ibat = 0.0
@@ -117,9 +119,9 @@ def plant_outputs(x, throttle, p, g, a, b, work, dt):
         vz += x[X_VEL + 2]
         ax = ay = az = 0.0
         if differentiate:
-            ax = (vx - a[i, A_VHUB]) / dt
-            ay = (vy - a[i, A_VHUB + 1]) / dt
-            az = (vz - a[i, A_VHUB + 2]) / dt
+            ax = (vx - a[i, A_VHUB]) * inv_dt
+            ay = (vy - a[i, A_VHUB + 1]) * inv_dt
+            az = (vz - a[i, A_VHUB + 2]) * inv_dt
         a[i, A_FAXIAL] = ax * ux + ay * uy + (az - p[P_GRAV]) * uz
         a[i, A_VHUB], a[i, A_VHUB + 1], a[i, A_VHUB + 2] = vx, vy, vz
     b[B_VOLT] = vbus
@@ -127,9 +129,9 @@ def plant_outputs(x, throttle, p, g, a, b, work, dt):
     ax = ay = 0.0
     az = -p[P_GRAV]
     if differentiate:
-        ax = (x[X_VEL] - b[B_VPREV]) / dt
-        ay = (x[X_VEL + 1] - b[B_VPREV + 1]) / dt
-        az = (x[X_VEL + 2] - b[B_VPREV + 2]) / dt - p[P_GRAV]
+        ax = (x[X_VEL] - b[B_VPREV]) * inv_dt
+        ay = (x[X_VEL + 1] - b[B_VPREV + 1]) * inv_dt
+        az = (x[X_VEL + 2] - b[B_VPREV + 2]) * inv_dt - p[P_GRAV]
     fx, fy, fz = rotate_inverse(x, X_Q, ax, ay, az)
     b[B_ACC], b[B_ACC + 1], b[B_ACC + 2] = fx, fy, fz
 

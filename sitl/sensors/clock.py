@@ -108,6 +108,21 @@ def open_sample(state, rate_hz, latency_us, noise, ring, t_us):
     return row, stamp_row(state, ring, stamp, latency_us)
 
 
+@njit(cache=True, error_model="numpy", **NO_NRT)
+def visible_rows(ring, state, count_index, read, now_us):
+    """How many rows of `ring` after the `read` first ones are visible by `now_us` (Delivery's
+    rule: in write order, a row waits for the one before); -1 if more rows are unread than the
+    ring holds (an overrun: Delivery raises)."""
+    written = np.int64(state[count_index])
+    n = ring.shape[0]
+    if written - read > n:
+        return np.int64(-1)
+    k = np.int64(0)
+    while read + k < written and ring[(read + k) % n, VISIBLE] <= now_us:
+        k += 1
+    return k
+
+
 class Delivery:
     """Reads a sensor's ring in write order, returning rows whose latency has elapsed.
 
@@ -181,15 +196,17 @@ class Delivery:
         """`poll` as one 2-D copy of the rows (numpy, no Python loop per row): for draining many
         rows at once (World.sync's half-full rings), where `poll`'s
         per-row copies cost ~3x the compiled ticks that wrote them (the plant alone, bench/plant.py)."""
-        read, written = self._unread()
+        read, _ = self._unread()  # (raises on an overrun)
+        return self.take_rows(visible_rows(self.ring, self.state, self.count_index, read, now_us))
+
+    def take_rows(self, k: int) -> np.ndarray:
+        """The next `k` unread rows (a count visible_rows gave) as one 2-D copy, marked read."""
+        read = self.read
         n = self.ring.shape[0]
         start = read % n
-        stop = start + (written - read)
-        block = self.ring[start:stop] if stop <= n else np.concatenate((self.ring[start:], self.ring[: stop - n]))
-        visible = block[:, VISIBLE] <= now_us
-        k = len(visible) if visible.all() else int(visible.argmin())  # visibility is in write order
+        stop = start + k
         self.read = read + k
-        return block[:k].copy()
+        return self.ring[start:stop].copy() if stop <= n else np.concatenate((self.ring[start:], self.ring[: stop - n]))
 
 
 class SampledSensor:

@@ -133,10 +133,18 @@ def loadcell_update(state, params, rotor, thrust, f_axial, omega, dt):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _through_filter(tau, w, amplitude, angle):
-    """Steady response of the first-order analog stage to amplitude * sin(angle) at `w` rad/s."""
-    wt = w * tau
-    return amplitude / math.sqrt(1.0 + wt * wt) * math.sin(angle - math.atan(wt))
+def vibration(tau, w, imbalance, blade, phase):
+    """Steady response of the first-order analog stage (time constant tau, s) to the rotor's
+    vibration `imbalance` sin(phase) + `blade` sin(2 phase) at `w` rad/s: harmonic k passes as
+    a_k / sqrt(1 + u^2) sin(k phase - atan u), u = k w tau, here in the equal form
+    a_k (sin(k phase) - u cos(k phase)) / (1 + u^2) (sin(x - atan u) = (sin x - u cos x) / sqrt(1 + u^2)),
+    both harmonics from one sin and cos of the phase (sin 2p = 2 s c, cos 2p = c^2 - s^2): 2
+    transcendental calls a cell where the first form took 2 sin, 2 atan and 2 sqrt."""
+    s, c = math.sin(phase), math.cos(phase)
+    u1 = w * tau
+    u2 = 2.0 * u1
+    return (imbalance * (s - u1 * c) / (1.0 + u1 * u1)
+            + blade * (2.0 * s * c - u2 * (c * c - s * s)) / (1.0 + u2 * u2))  # fmt: skip
 
 
 @njit(cache=True, fastmath=FASTMATH, **NO_NRT)
@@ -156,8 +164,7 @@ def loadcell_convert(state, params, noise, ring, t_us, out):
         i = S_ROTORS + NR * k
         w = state[i + R_OMEGA]
         phase = state[i + R_PHASE] - w * late
-        vib = _through_filter(tau, w, params[P_IMB] * params[P_COUPLING] * w * w, phase)
-        vib += _through_filter(tau, 2.0 * w, params[P_BLADE] * state[i + R_THRUST], 2.0 * phase)
+        vib = vibration(tau, w, params[P_IMB] * params[P_COUPLING] * w * w, params[P_BLADE] * state[i + R_THRUST], phase)
         f = state[i + R_FORCE] + vib
         sat = abs(f) >= rating
         f = min(max(f, -rating), rating)

@@ -192,3 +192,17 @@ def test_bad_input_is_refused():
     assert not lc.tared
     with pytest.raises(ValueError, match="cell.rating"):
         L.load_loadcell_params(overrides={"cell.rating": 0.0})
+
+
+def test_vibration_is_each_harmonic_through_the_first_order_stage():
+    """loadcell.vibration's one-sin-one-cos form equals the stage's steady response to each harmonic
+    as first written, a_k / sqrt(1 + u^2) sin(k phase - atan u), u = k w tau, to rounding (both
+    cells' tau, the beam's 0 and the column's 4 ms; rotor speeds to 3000 rad/s; phases as the ADC
+    takes them back from the tick, a little below 0 to 2 pi)."""
+    rng = np.random.default_rng(4)
+    for tau in (0.0, 0.004):
+        for w, a1, a2, phase in zip(rng.uniform(0.0, 3000.0, 400), rng.normal(0.0, 0.5, 400),
+                                    rng.normal(0.0, 0.5, 400), rng.uniform(-3.0, 2 * math.pi, 400)):
+            first = a1 / math.sqrt(1 + (w * tau) ** 2) * math.sin(phase - math.atan(w * tau))
+            second = a2 / math.sqrt(1 + (2 * w * tau) ** 2) * math.sin(2 * phase - math.atan(2 * w * tau))
+            assert L.vibration(tau, w, a1, a2, phase) == pytest.approx(first + second, rel=1e-12, abs=1e-15)
