@@ -142,3 +142,16 @@ def test_load_cell_axial_specific_force_of_a_rotating_translating_body(rate, spe
         rz = plant.g[:, L.G_X + 2]
         assert np.allclose(plant.a[:, L.A_FAXIAL], rate**2 * rz, atol=2e-3)
     assert plant.x[L.X_RATE + 1] == pytest.approx(rate, rel=1e-9)
+
+
+def test_body_drag_pulls_towards_the_rotors_mean_air():
+    """m v' = m g e_z - c_d (v - v_air), v_air the mean of the air at the rotors (dynamics.derivative):
+    from rest with the rotors stopped, v(t) = (v_air + m g e_z / c_d)(1 - exp(-c_d t / m)) per axis."""
+    c = 0.2
+    plant = quad({"quad.body.drag": c}, altitude=100.0)
+    plant.a[:, L.A_AIR : L.A_AIR + 3] = [[1.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 2.0, -4.0]]
+    plant.run(1000, [0.0] * 4)
+    m, g = plant.p[L.P_MASS], plant.p[L.P_GRAV]
+    settle = 1.0 - math.exp(-c * 1.0 / m)
+    expected = (np.array([1.0, 1.0, -1.0]) + [0.0, 0.0, m * g / c]) * settle
+    np.testing.assert_allclose(plant.x[L.X_VEL : L.X_VEL + 3], expected, rtol=1e-6)
