@@ -3,11 +3,12 @@ supervisor need not see (sitl/quiet.py).
 
 Disarmed, the step only keeps the time (IDLE); a rig armed in STABILIZE levels at ATT_THR_DEF
 every frame (LEVEL). Holding a goal (GUIDED without a velocity or take-off, LOITER / ALT_HOLD without sticks, POSHOLD,
-BRAKE; the quad in flight, the mocap fresh, no failsafe, fence or fault to act on), `Commander.step`
-does the same few things every frame: the carrot goes round its cycle of one or two carrots
+BRAKE; the quad in flight, the mocap fresh, no failsafe, fence or fault to act on; LAND, also on
+the ground between its touchdown and the disarm CMD_DISARM_DLY later), `Commander.step` does the
+same few things every frame: the carrot goes round its cycle of one or two carrots
 (`Commander._shaped`'s memo), the set-point's lead (trajectory.lead) steps on it, the trim and the
-lift mass average in the frame's estimate and load-cell thrust, and the set-point goes to the
-controller. `hold_plan` says whether the next step is such a frame and puts that state in an array;
+lift mass (not on the ground) average in the frame's estimate and load-cell thrust, and the
+set-point goes to the controller. `hold_plan` says whether the next step is such a frame and puts that state in an array;
 `hold_frame` is that step in compiled code, with the same operations in the same order (results
 equal to the bit: tests/sitl/test_quiet.py flies the same frames both ways), or False where the step
 would do anything else (the mocap no longer fresh, or stale); `hold_commit` writes the state of the
@@ -46,7 +47,9 @@ H_RADIUS, H_TAKING_OFF, H_LANDING = H_SP + 15, H_SP + 16, H_SP + 17  # CMD_WP_RA
 # MOVING: the carrots the memo compares a new one with (H_NW of them, the newer at H_W + 9), the
 # carrot now, the next one
 H_NW, H_W, H_C, H_NEW = H_SP + 18, H_SP + 19, H_SP + 37, H_SP + 46
-H_LEN = H_SP + 55
+# MOVING on the ground (H_LANDED: a landing's touchdown): when it touched down (us), CMD_DISARM_DLY (us)
+H_GROUND_SINCE, H_DISARM_US = H_SP + 55, H_SP + 56
+H_LEN = H_SP + 57
 
 
 def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
@@ -59,7 +62,8 @@ def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
     armed = fc.armed
     level = armed and cmd.vehicle in RIG_VEHICLES and cmd.mode is Mode.STABILIZE  # never in flight: no failsafes
     landing = cmd.mode is Mode.LAND
-    if armed and not level and (cmd.vehicle != "quad" or not (landing or cmd.mode in HOLD_MODES) or cmd.landed
+    down = landing and cmd.landed and s.ground_since is not None  # touched down, waiting for the disarm
+    if armed and not level and (cmd.vehicle != "quad" or not (landing or cmd.mode in HOLD_MODES) or (cmd.landed and not down)
                                 or s.blind or s.velocity is not None or fs.mocap_lost or fs.gcs_lost
                                 or fs.last_mocap_us is None):
         return None
@@ -104,6 +108,8 @@ def hold_plan(cmd, t_us: int) -> tuple[np.ndarray, tuple] | None:
         h[H_LIM : H_LIM + 5] = lim.speed_xy, lim.speed_up, lim.speed_dn, lim.accel_xy, lim.accel_z
         h[H_RADIUS], h[H_TAKING_OFF], h[H_LANDING] = p["CMD_WP_RADIUS"], cmd.taking_off, landing
         h[H_HOME_Z] = cmd.home[2]
+        if down:
+            h[H_LANDED], h[H_GROUND_SINCE], h[H_DISARM_US] = 1.0, s.ground_since, float(cmd.params["CMD_DISARM_DLY"]) * 1e6
         was = [w for w, _ in s.memo] if kept else []
         h[H_NW] = len(was)
         for i, w in enumerate(was):
@@ -143,7 +149,7 @@ def hold_commit(cmd, h: np.ndarray, plan: tuple, t_us: int, steps: int) -> None:
         return
     lead = Lead(tuple(v[H_DELTA : H_DELTA + 3]), tuple(v[H_INT : H_INT + 3]))
     s = s._replace(t_us=t_us, trim=(v[H_TRIM], v[H_TRIM + 1]), mass=v[H_MASS], lead=lead,
-                   ground_since=None)  # _detect_landing, not landing
+                   ground_since=s.ground_since if v[H_LANDED] > 0.5 else None)  # _detect_landing: resting, or not landing
     s = _moved(s, v, cycle, steps, cmd.home) if v[H_KIND] == MOVING else s._replace(carrot=cycle[int(v[H_PHASE])])
     cmd.restore_hold_state(s)
     cmd.setpoint = PositionSetpoint(t_us, tuple(v[H_SP : H_SP + 3]), s.carrot.velocity, s.yaw)
@@ -190,7 +196,7 @@ def hold_frame(h, f, t_us):
     age = t_us - h[H_FUSED]
     if age > h[H_LOST_US] or age > h[H_STALE_US]:  # the EKF failsafe's loss, or the dead-reckoning limit
         return False
-    if kind == MOVING and not _moving_step(h, f.kf_x):
+    if kind == MOVING and not _moving_step(h, f.kf_x, t_us):
         return False
     a = h[H_A]
     roll, pitch = (o.att[0], o.att[1]) if o.imu >= 0.5 else (0.0, 0.0)
@@ -202,7 +208,7 @@ def hold_frame(h, f, t_us):
     x, y, z = o.acc[0], o.acc[1], o.acc[2]
     sf = math.sqrt(x * x + y * y + z * z)
     m = total / sf if sf > 1.0 else 0.0  # descent.lift_mass
-    if m > 0.0:
+    if m > 0.0 and h[H_LANDED] < 0.5:  # on the floor the cells do not weigh it
         h[H_MASS] += a * (m - h[H_MASS])
     if kind == MOVING:  # the carrots move on: the newer remembered one, the one now, the new one
         if h[H_NW] > 0.5:
@@ -229,14 +235,20 @@ def hold_frame(h, f, t_us):
 
 
 @njit(cache=True)
-def _moving_step(h, kx):
+def _moving_step(h, kx, t_us):
     """The MOVING step's goal and carrot (Commander._update_goal, _shaped, _detect_landing): the
     next carrot into h[H_NEW:]; False (h unchanged but for it) where the step would do more: the
-    take-off reached, a touchdown, a carrot the memo has seen (it then closes a cycle)."""
+    take-off reached, a touchdown, on the ground no longer resting or the disarm due, a carrot the
+    memo has seen (it then closes a cycle)."""
     if h[H_TAKING_OFF] > 0.5 and abs(kx[2, 0] - h[H_GOAL + 2]) < h[H_RADIUS]:
         return False
-    if h[H_LANDING] > 0.5 and h[H_HOME_Z] - kx[2, 0] < ON_GROUND_ALT_M and abs(kx[2, 1]) < ON_GROUND_VZ:
-        return False
+    if h[H_LANDING] > 0.5:
+        resting = h[H_HOME_Z] - kx[2, 0] < ON_GROUND_ALT_M and abs(kx[2, 1]) < ON_GROUND_VZ
+        if h[H_LANDED] < 0.5:
+            if resting:
+                return False
+        elif not resting or t_us - np.int64(h[H_GROUND_SINCE]) >= h[H_DISARM_US]:
+            return False
     c = H_C
     p, v, acc = shape_to_goal(h[c], h[c + 1], h[c + 2], h[c + 3], h[c + 4], h[c + 5], h[H_GOAL], h[H_GOAL + 1],
                               h[H_GOAL + 2], h[H_LIM], h[H_LIM + 1], h[H_LIM + 2], h[H_LIM + 3], h[H_LIM + 4],

@@ -46,11 +46,16 @@ def _flatten(table: Mapping, prefix: str = "") -> dict[str, Mapping]:
     return leaves
 
 
+@lru_cache(maxsize=1)
+def _shipped():
+    return resources.files("sitl.config")  # ~0.2 ms a call: once per process
+
+
 def _resolve(name: str | Path) -> tuple[str, str]:
     """A bare name (e.g. "quad") is a file shipped in sitl/config; anything else is a path."""
     p = Path(name)
     if p.suffix != ".toml" and p.parent == Path("."):
-        res = resources.files("sitl.config").joinpath(f"{p.name}.toml")
+        res = _shipped().joinpath(f"{p.name}.toml")
         if not res.is_file():
             raise ConfigError(f"{name}: no shipped parameter file sitl/config/{p.name}.toml")
         return str(res), res.read_text()
@@ -72,49 +77,94 @@ def _leaves(where: str, text: str) -> dict[str, Mapping]:
         raise ConfigError(f"{where}: {e}") from None
 
 
+def _value(where: str, key: str, spec: Spec, raw: object) -> float | np.ndarray:
+    """A leaf's value checked against its Spec: a float, or a float64 array for a Spec with a length."""
+    try:
+        arr = np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{where}: {key}: {raw!r} is not a number") from None
+    if spec.length is None and arr.ndim != 0:
+        raise ConfigError(f"{where}: {key}: expected a number, got {raw!r}")
+    if spec.length is not None and arr.shape != (spec.length,):
+        raise ConfigError(f"{where}: {key}: expected {spec.length} numbers, got {raw!r}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{where}: {key}: {raw!r} is not finite")
+    if spec.positive and np.any(arr <= 0):
+        raise ConfigError(f"{where}: {key}: {raw!r} must be > 0 [{spec.unit}]")
+    if np.any(arr < spec.min) or np.any(arr > spec.max):
+        raise ConfigError(f"{where}: {key}: {raw!r} outside [{spec.min:g}, {spec.max:g}] [{spec.unit}]")
+    return float(arr) if spec.length is None else arr
+
+
+@dataclass(frozen=True, slots=True)
+class _Checked:
+    """One file's text checked against one schema, each verdict kept as the load would meet it: the
+    file's first unknown key, its leaves, and per schema key the problem of its unit or source (or
+    its absence) and its value or the value's problem (an override replaces the value only)."""
+
+    unknown: str | None
+    leaves: frozenset[str]
+    meta: dict[str, str | None]
+    values: dict[str, float | np.ndarray | ConfigError]
+
+
+@lru_cache(maxsize=256)
+def _checked(where: str, text: str, schema: tuple[tuple[str, Spec], ...]) -> _Checked:
+    """`load_config`'s checks of the file's own leaves, once per file text and schema (a sweep builds
+    a world per flight from the same files: checking them was ~2/3 of a world's construction once
+    parsed). Keyed on the text, so a file changed on disk is checked anew."""
+    leaves = _leaves(where, text)
+    unknown = sorted(set(leaves) - {key for key, _ in schema})
+    meta: dict[str, str | None] = {}
+    values: dict[str, float | np.ndarray | ConfigError] = {}
+    for key, spec in schema:
+        leaf = leaves.get(key)
+        if leaf is None:
+            meta[key] = f"{where}: missing key {key!r} [{spec.unit}]"
+            continue
+        unit, source = leaf.get("unit"), leaf.get("source")
+        if unit != spec.unit:
+            meta[key] = f"{where}: {key}: unit {unit!r}, expected {spec.unit!r}"
+        elif not isinstance(source, str) or not source.strip():
+            meta[key] = f"{where}: {key}: no source given"
+        else:
+            meta[key] = None
+        try:
+            value = _value(where, key, spec, leaf["value"])
+        except ConfigError as e:
+            value = e
+        values[key] = value
+    return _Checked(f"{where}: unknown key {unknown[0]!r}" if unknown else None, frozenset(leaves), meta, values)
+
+
 def load_config(
     name: str | Path, schema: Mapping[str, Spec], overrides: Mapping[str, object] | None = None
 ) -> dict[str, float | np.ndarray]:
-    """Values of every schema key (floats, or float64 arrays for Specs with a length).
+    """Values of every schema key (floats, or float64 arrays for Specs with a length), a fresh copy
+    each call: a caller may change what it gets, no other load sees it.
 
     `overrides` replaces the value of existing keys (dotted, as in the schema) before any check, so
     an overridden value is validated like one in the file; overriding an unknown key is an error.
     """
     where, text = _resolve(name)
-    leaves = dict(_leaves(where, text))  # the leaves themselves are never changed: an override replaces one
-    unknown = sorted(set(leaves) - set(schema))
-    if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r}")
-    for key, value in (overrides or {}).items():
-        if key not in leaves:
+    c = _checked(where, text, tuple(schema.items()))
+    if c.unknown is not None:
+        raise ConfigError(c.unknown)
+    overrides = overrides or {}
+    for key in overrides:
+        if key not in c.leaves:
             raise ConfigError(f"{where}: override of unknown key {key!r}")
-        leaves[key] = {**leaves[key], "value": value}
     out: dict[str, float | np.ndarray] = {}
     for key, spec in schema.items():
-        if key not in leaves:
-            raise ConfigError(f"{where}: missing key {key!r} [{spec.unit}]")
-        leaf = leaves[key]
-        unit, source = leaf.get("unit"), leaf.get("source")
-        if unit != spec.unit:
-            raise ConfigError(f"{where}: {key}: unit {unit!r}, expected {spec.unit!r}")
-        if not isinstance(source, str) or not source.strip():
-            raise ConfigError(f"{where}: {key}: no source given")
-        raw = leaf["value"]
-        try:
-            arr = np.asarray(raw, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ConfigError(f"{where}: {key}: {raw!r} is not a number") from None
-        if spec.length is None and arr.ndim != 0:
-            raise ConfigError(f"{where}: {key}: expected a number, got {raw!r}")
-        if spec.length is not None and arr.shape != (spec.length,):
-            raise ConfigError(f"{where}: {key}: expected {spec.length} numbers, got {raw!r}")
-        if not np.all(np.isfinite(arr)):
-            raise ConfigError(f"{where}: {key}: {raw!r} is not finite")
-        if spec.positive and np.any(arr <= 0):
-            raise ConfigError(f"{where}: {key}: {raw!r} must be > 0 [{spec.unit}]")
-        if np.any(arr < spec.min) or np.any(arr > spec.max):
-            raise ConfigError(f"{where}: {key}: {raw!r} outside [{spec.min:g}, {spec.max:g}] [{spec.unit}]")
-        out[key] = float(arr) if spec.length is None else arr
+        if c.meta[key] is not None:
+            raise ConfigError(c.meta[key])
+        if key in overrides:
+            out[key] = _value(where, key, spec, overrides[key])
+            continue
+        value = c.values[key]
+        if isinstance(value, ConfigError):
+            raise ConfigError(str(value))
+        out[key] = value if spec.length is None else value.copy()
     return out
 
 

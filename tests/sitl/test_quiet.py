@@ -87,7 +87,7 @@ def _fly(use_quiet: bool, rig: bool = False) -> tuple[list[str], object, object]
 
 def _both(rig: bool) -> tuple:
     stops = collections.Counter()
-    run = quiet.QuietFrames.run
+    run, frame = quiet.QuietFrames.run, DirectVehicle._frame
 
     def counting(self, limit):
         m, code = run(self, limit)
@@ -95,13 +95,18 @@ def _both(rig: bool) -> tuple:
         stops[code, m > 0] += 1
         return m, code
 
-    quiet.QuietFrames.run = counting
+    def one_by_one(self):  # a frame through Sitl.step armed on the ground (after a landing's touchdown)
+        if self.sim.fc.armed and self.sim.commander.landed:
+            stops["landed", self._quiet is not None] += 1
+        frame(self)
+
+    quiet.QuietFrames.run, DirectVehicle._frame = counting, one_by_one
     try:
         python = _fly(False, rig)
-        assert not stops
+        assert set(stops) <= {("landed", False)}
         batched = _fly(True, rig)
     finally:
-        quiet.QuietFrames.run = run
+        quiet.QuietFrames.run, DirectVehicle._frame = run, frame
     return python, batched, stops
 
 
@@ -147,6 +152,13 @@ def test_most_frames_fly_quiet_and_every_stop_is_met(flights):
     # last frames), and before a frame (the battery verdict) after flying some
     assert stops[quiet.STOP_IN_FRAME, True] >= 1 and stops[quiet.STOP_AFTER_LOOP, True] >= 20, stops
     assert stops[quiet.STOP_BEFORE, True] >= 1, stops
+
+
+def test_the_ground_between_touchdown_and_disarm_flies_quiet(flights):
+    """CMD_DISARM_DLY (1 s) on the ground after the landing's touchdown: frame by frame ~100 frames,
+    with quiet runs only the disarm's frame goes through Sitl.step."""
+    *_, stops = flights
+    assert stops["landed", False] >= 90 and stops["landed", True] == 1, stops
 
 
 def test_a_new_load_cell_round_with_other_flags_or_codes_ends_a_run_where_sitl_reads_it():
