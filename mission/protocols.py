@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Mapping
 
 import numpy as np
@@ -114,14 +114,22 @@ class Protocol:
     def disturbance_level(self, tau: np.ndarray) -> np.ndarray:
         """The disturbance against time after its start, 0..1 (fan throttle, or plate coverage of the
         rotor: 0 with the plate out, 1 fully in), for the figures' overlay."""
-        from sitl.environment import fan, plate
-
         us = np.round(np.asarray(tau) * 1e6).astype(np.int64)
-        if self.disturbance == "fan":
-            return np.array([fan.fan_schedule_throttle(self._params, u) for u in us])
-        p = self._params
-        lead = np.array([plate.plate_lead_offset(p, u) for u in us])
-        return (lead - p[plate.P_S0]) / (p[plate.P_S1] - p[plate.P_S0])
+        return _levels(self.disturbance, self._params.tobytes(), us.tobytes()).copy()
+
+
+@lru_cache(maxsize=8)
+def _levels(disturbance: str, params: bytes, us: bytes) -> np.ndarray:
+    """Protocol.disturbance_level of the disturbance's parameters at the instants `us` (int64), kept
+    per parameters and instants: each flight of a sweep's point checks and analyses the same grid
+    (~1.6 ms of compiled calls one by one, twice a task)."""
+    from sitl.environment import fan, plate
+
+    p, instants = np.frombuffer(params).copy(), np.frombuffer(us, dtype=np.int64)  # writeable, as the compiled calls take it
+    if disturbance == "fan":
+        return np.array([fan.fan_schedule_throttle(p, u) for u in instants])
+    lead = np.array([plate.plate_lead_offset(p, u) for u in instants])
+    return (lead - p[plate.P_S0]) / (p[plate.P_S1] - p[plate.P_S0])
 
 
 PROTOCOLS: dict[str, Protocol] = {

@@ -33,3 +33,17 @@ def test_every_trial_of_the_paper_and_a_clear_error_otherwise():
     }
     with pytest.raises(ValueError, match="no such trial"):
         protocols.get("hover")
+
+
+def test_the_levels_are_kept_per_schedule_and_grid_and_each_call_gets_its_own():
+    """disturbance_level is kept per parameters and instants (a sweep's flights at one point analyse
+    one grid): a caller changing its array reaches no later call, and a changed schedule (the same
+    grid) gives its own levels."""
+    tau = np.array([0.5, 1.6, 9.5, 20.9])
+    p = protocols.get("single-rotor-inflow")
+    first = p.disturbance_level(tau)
+    assert first == pytest.approx([0.1, 0.2, 0.7, 0.7])
+    first[:] = 5.0
+    assert p.disturbance_level(tau) == pytest.approx([0.1, 0.2, 0.7, 0.7])
+    faster = p.with_world({"fan.schedule.step_time": 1.0})
+    assert faster.disturbance_level(tau) == pytest.approx([0.1, 0.2, 1.0, 0.0])
