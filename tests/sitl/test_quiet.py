@@ -20,6 +20,8 @@ import collections
 import numpy as np
 import pytest
 
+from flightstack.commander import hold
+from flightstack.commander.commander import LAND_PUSH_M, ON_GROUND_ALT_M, ON_GROUND_VZ
 from flightstack.commander.modes import Mode
 from mission import protocols
 from mission.direct_vehicle import DirectVehicle
@@ -196,3 +198,24 @@ def test_a_levelled_rig_flies_quiet_to_the_bit():
     texts = [text for _, text in python[1].texts]
     assert any("plate cycle x2 started" in s for s in texts) and any("Load cell 0" in s for s in texts), texts
     assert stops["frames"] > 0.8 * len(python[1].pitch.t_us), stops
+
+
+@pytest.mark.parametrize("height, vz, after_s, quiet_frame", [
+    (0.0, 0.0, 0.5, True),  # resting, the disarm not yet due: a hold
+    (0.5 * ON_GROUND_ALT_M, -0.5 * ON_GROUND_VZ, 0.99, True),
+    (1.5 * ON_GROUND_ALT_M, 0.0, 0.5, False),  # lifted off the rest: _detect_landing forgets the touchdown
+    (0.0, 1.5 * ON_GROUND_VZ, 0.5, False),  # moving
+    (0.0, 0.0, 1.0, False),  # CMD_DISARM_DLY reached: the disarm
+])
+def test_the_ground_step_holds_only_what_detect_landing_leaves_alone(height, vz, after_s, quiet_frame):
+    """`_moving_step` on the ground after the touchdown (CMD_DISARM_DLY 1 s) against
+    Commander._detect_landing's rule: a hold while resting (within ON_GROUND_ALT_M of home, vertical
+    speed under ON_GROUND_VZ) and before the disarm is due, else the frame goes to Commander.step."""
+    h = np.zeros(hold.H_LEN)
+    h[hold.H_LANDING] = h[hold.H_LANDED] = 1.0
+    h[hold.H_HOME_Z], h[hold.H_GROUND_SINCE], h[hold.H_DISARM_US] = 0.0, 20_000_000.0, 1e6
+    h[hold.H_GOAL + 2], h[hold.H_DT] = LAND_PUSH_M, 0.01
+    h[hold.H_LIM : hold.H_LIM + 5] = 1.0, 1.0, 0.5, 2.0, 2.0
+    kx = np.zeros((3, 3))
+    kx[2, 0], kx[2, 1] = -height, vz  # NED: up is -z
+    assert hold._moving_step(h, kx, np.int64(20_000_000 + round(after_s * 1e6))) is quiet_frame
