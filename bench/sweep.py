@@ -4,6 +4,8 @@ through a Ray cluster of one on this machine (started and stopped here).
     python bench/sweep.py [--seeds N]          local processes; last line `runs_per_min=<x>`
     python bench/sweep.py --ray [--seeds N]    the same sweep through Ray
     python bench/sweep.py --by-process ...     also the CPU of each process (sampled: approximate)
+    python bench/sweep.py --in-process [--seeds N]   the sweep's tasks flown in this process after a
+                                               worker's warm-up: the CPU a run, start-up left out
 
 A run is one controller's flight at one point and seed (a row of the table). The time is the whole
 command's wall time, start-up, table and report included, so it is what a user waits (with --ray
@@ -55,6 +57,20 @@ def sweep(seeds: int, ray_address: str | None, cluster: ClusterCpu | None = None
         import pandas as pd
 
         return len(pd.read_parquet(Path(d) / "out" / "table.parquet")), wall
+
+
+def in_process(seeds: int) -> tuple[int, float]:
+    """(runs, CPU seconds) of the sweep's tasks flown here one after the other, after the warm-up a
+    worker does first (mission.campaign.runner._warm): the runs' own cost, less noisy than a sweep's
+    wall time on a shared machine."""
+    from mission.campaign import runner
+    from mission.campaign.spec import parse
+
+    tasks = runner.tasks_of(parse(SPEC.format(seeds=seeds), "bench.toml"))
+    runner._warm()
+    cpu0 = time.process_time()
+    runs = sum(len(runner.fly_task(t)) for t in tasks)
+    return runs, time.process_time() - cpu0
 
 
 def _children_cpu() -> float:
@@ -135,7 +151,14 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3, help="seeds per point (default 3: 2 points x 2 controllers x 3 = 12 runs)")
     ap.add_argument("--ray", action="store_true", help="through a Ray cluster of one started here")
     ap.add_argument("--by-process", action="store_true", help="also the CPU of each process, sampled every 0.2 s")
+    ap.add_argument("--in-process", action="store_true", help="the tasks in this process, one after the other: CPU a run")
     args = ap.parse_args()
+    if args.in_process:
+        for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # as a worker's (local_pool)
+            os.environ.setdefault(name, "1")
+        runs, cpu = in_process(args.seeds)
+        print(f"hover-over-fan sweep's tasks in this process: {runs} runs, CPU {cpu:.2f} s, {cpu / runs * 1000:.1f} ms a run")
+        return
     head_s = None
     if args.ray:
         from mission.campaign import local_ray
