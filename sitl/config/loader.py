@@ -100,12 +100,13 @@ def _value(where: str, key: str, spec: Spec, raw: object) -> float | np.ndarray:
 class _Checked:
     """One file's text checked against one schema, each verdict kept as the load would meet it: the
     file's first unknown key, its leaves, and per schema key the problem of its unit or source (or
-    its absence) and its value or the value's problem (an override replaces the value only)."""
+    its absence), and its value or the value's problem (an override replaces the value only)."""
 
     unknown: str | None
     leaves: frozenset[str]
     meta: dict[str, str | None]
-    values: dict[str, float | np.ndarray | ConfigError]
+    values: dict[str, float | np.ndarray]
+    bad: dict[str, str]
 
 
 @lru_cache(maxsize=256)
@@ -116,7 +117,8 @@ def _checked(where: str, text: str, schema: tuple[tuple[str, Spec], ...]) -> _Ch
     leaves = _leaves(where, text)
     unknown = sorted(set(leaves) - {key for key, _ in schema})
     meta: dict[str, str | None] = {}
-    values: dict[str, float | np.ndarray | ConfigError] = {}
+    values: dict[str, float | np.ndarray] = {}
+    bad: dict[str, str] = {}
     for key, spec in schema:
         leaf = leaves.get(key)
         if leaf is None:
@@ -130,11 +132,10 @@ def _checked(where: str, text: str, schema: tuple[tuple[str, Spec], ...]) -> _Ch
         else:
             meta[key] = None
         try:
-            value = _value(where, key, spec, leaf["value"])
+            values[key] = _value(where, key, spec, leaf["value"])
         except ConfigError as e:
-            value = e
-        values[key] = value
-    return _Checked(f"{where}: unknown key {unknown[0]!r}" if unknown else None, frozenset(leaves), meta, values)
+            bad[key] = str(e)
+    return _Checked(f"{where}: unknown key {unknown[0]!r}" if unknown else None, frozenset(leaves), meta, values, bad)
 
 
 def load_config(
@@ -161,9 +162,9 @@ def load_config(
         if key in overrides:
             out[key] = _value(where, key, spec, overrides[key])
             continue
+        if key in c.bad:
+            raise ConfigError(c.bad[key])
         value = c.values[key]
-        if isinstance(value, ConfigError):
-            raise ConfigError(str(value))
         out[key] = value if spec.length is None else value.copy()
     return out
 
