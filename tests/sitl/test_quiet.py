@@ -20,6 +20,8 @@ import collections
 import numpy as np
 import pytest
 
+from flightstack.commander import hold
+from flightstack.commander.commander import LAND_PUSH_M, ON_GROUND_ALT_M, ON_GROUND_VZ
 from flightstack.commander.modes import Mode
 from mission import protocols
 from mission.direct_vehicle import DirectVehicle
@@ -87,7 +89,7 @@ def _fly(use_quiet: bool, rig: bool = False) -> tuple[list[str], object, object]
 
 def _both(rig: bool) -> tuple:
     stops = collections.Counter()
-    run = quiet.QuietFrames.run
+    run, frame = quiet.QuietFrames.run, DirectVehicle._frame
 
     def counting(self, limit):
         m, code = run(self, limit)
@@ -95,13 +97,18 @@ def _both(rig: bool) -> tuple:
         stops[code, m > 0] += 1
         return m, code
 
-    quiet.QuietFrames.run = counting
+    def one_by_one(self):  # a frame through Sitl.step armed on the ground (after a landing's touchdown)
+        if self.sim.fc.armed and self.sim.commander.landed:
+            stops["landed", self._quiet is not None] += 1
+        frame(self)
+
+    quiet.QuietFrames.run, DirectVehicle._frame = counting, one_by_one
     try:
         python = _fly(False, rig)
-        assert not stops
+        assert set(stops) <= {("landed", False)}
         batched = _fly(True, rig)
     finally:
-        quiet.QuietFrames.run = run
+        quiet.QuietFrames.run, DirectVehicle._frame = run, frame
     return python, batched, stops
 
 
@@ -149,6 +156,13 @@ def test_most_frames_fly_quiet_and_every_stop_is_met(flights):
     assert stops[quiet.STOP_BEFORE, True] >= 1, stops
 
 
+def test_the_ground_between_touchdown_and_disarm_flies_quiet(flights):
+    """CMD_DISARM_DLY (1 s) on the ground after the landing's touchdown: frame by frame ~100 frames,
+    with quiet runs only the disarm's frame goes through Sitl.step."""
+    *_, stops = flights
+    assert stops["landed", False] >= 90 and stops["landed", True] == 1, stops
+
+
 def test_a_new_load_cell_round_with_other_flags_or_codes_ends_a_run_where_sitl_reads_it():
     """`_after_loop_quiet` against Sitl._loadcell_health's reader (LoadCells.poll_health): with the
     flags and codes it saw last, it reads the rounds to where poll_health reads them; one flag or
@@ -184,3 +198,24 @@ def test_a_levelled_rig_flies_quiet_to_the_bit():
     texts = [text for _, text in python[1].texts]
     assert any("plate cycle x2 started" in s for s in texts) and any("Load cell 0" in s for s in texts), texts
     assert stops["frames"] > 0.8 * len(python[1].pitch.t_us), stops
+
+
+@pytest.mark.parametrize("height, vz, after_s, quiet_frame", [
+    (0.0, 0.0, 0.5, True),  # resting, the disarm not yet due: a hold
+    (0.5 * ON_GROUND_ALT_M, -0.5 * ON_GROUND_VZ, 0.99, True),
+    (1.5 * ON_GROUND_ALT_M, 0.0, 0.5, False),  # lifted off the rest: _detect_landing forgets the touchdown
+    (0.0, 1.5 * ON_GROUND_VZ, 0.5, False),  # moving
+    (0.0, 0.0, 1.0, False),  # CMD_DISARM_DLY reached: the disarm
+])
+def test_the_ground_step_holds_only_what_detect_landing_leaves_alone(height, vz, after_s, quiet_frame):
+    """`_moving_step` on the ground after the touchdown (CMD_DISARM_DLY 1 s) against
+    Commander._detect_landing's rule: a hold while resting (within ON_GROUND_ALT_M of home, vertical
+    speed under ON_GROUND_VZ) and before the disarm is due, else the frame goes to Commander.step."""
+    h = np.zeros(hold.H_LEN)
+    h[hold.H_LANDING] = h[hold.H_LANDED] = 1.0
+    h[hold.H_HOME_Z], h[hold.H_GROUND_SINCE], h[hold.H_DISARM_US] = 0.0, 20_000_000.0, 1e6
+    h[hold.H_GOAL + 2], h[hold.H_DT] = LAND_PUSH_M, 0.01
+    h[hold.H_LIM : hold.H_LIM + 5] = 1.0, 1.0, 0.5, 2.0, 2.0
+    kx = np.zeros((3, 3))
+    kx[2, 0], kx[2, 1] = -height, vz  # NED: up is -z
+    assert hold._moving_step(h, kx, np.int64(20_000_000 + round(after_s * 1e6))) is quiet_frame
