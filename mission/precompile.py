@@ -62,12 +62,12 @@ def _world() -> None:
 
 
 def _controller() -> None:
-    """The controller's compiled path through its typed API: intake, estimator, outer step, thrust
-    loops, load-cell checks, and the FC gyro / ESC intake; then the lockstep's intake (`_intake`)."""
+    """The controller's compiled path: its intake through its typed API (IMU, mocap, power, FC gyro
+    and ESC samples), the frame's three stages as the lockstep calls them (`_stages`), then the
+    lockstep's intake (`_intake`)."""
     from flightstack.controller import FlightController
     from flightstack.params.defs import make_param_table
-    from flightstack.types import (EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PositionSetpoint,
-                                   PowerSample)
+    from flightstack.types import EscSample, GyroSample, ImuSample, MocapSample, PositionSetpoint, PowerSample
 
     fc = FlightController("quad", make_param_table("quad"))
     fc.set_position_setpoint(PositionSetpoint(0, (0.0, 0.0, -1.0)))
@@ -75,27 +75,39 @@ def _controller() -> None:
     fc.on_imu(ImuSample(1_000, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, -9.81)))
     fc.on_mocap(MocapSample(900, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)))
     fc.on_power(PowerSample(1_000, 11.1, 1.0))
-    fc.on_loadcell(LoadCellSample(1_000, (1.0,) * 4, (True,) * 4))
     fc.on_gyro(GyroSample(1_000, (0.0, 0.0, 0.0)))  # the frame's FC gyro / ESC intake (deliver_fast's callees)
     fc.on_esc(EscSample(1_000, (1000.0,) * 4, (1.0,) * 4, (11.1,) * 4))
-    fc.outer_step(10_000)
-    fc.thrust_step(10_000)
-    fc.loadcell_verdicts()  # the typed API runs the one frame's stages (flightstack/frame.py), as the lockstep does
+    _stages(fc.frame)
     _intake()
 
 
+def _stages(frame) -> None:
+    """The frame's stages (flightstack/frame.py outer_stage_on, thrust_tick_on, loadcell_round_on)
+    as run_frame calls them: on the bundle's arrays (frame_arrays' FrameArrays tuple, whose type
+    from Python is the one compiled code gets), an int64 time and a float64. Not through the typed
+    API's outer_stage / thrust_tick / loadcell_round (a call of a stage on the bundle), which no
+    trial or sweep calls: each would cost its stage's whole LLVM optimisation and code generation
+    again (~0.6 s of CPU each, on the longer half); the typed API's first call compiles them."""
+    from flightstack import scheduler
+    from flightstack.frame import frame_arrays, loadcell_round_on, outer_stage_on, thrust_tick_on
+
+    a = frame_arrays(frame)
+    outer_stage_on(a, 10_000, scheduler.OUTER_DT)
+    thrust_tick_on(a, 10_000, scheduler.THRUST_DT)
+    loadcell_round_on(a, 12_000, float(scheduler.LOADCELL_HZ))
+
+
 def _intake() -> None:
-    """The lockstep's intake (deliver, deliver_fast, deliver_gated with the SITL's mocap input's
-    state; their world-side callees, the rings' visibility and the mocap checks `accept`), compiled
-    for the types the lockstep calls them with (the world kernel's and the frame's structref types,
-    their fields' types) rather than run: running them needs a World, whose kernel only the world's
-    half builds. After the controller's half, in its process: the intake's callees there are the
-    controller's intake functions (imu_in, mocap_in, power_in, gyro_intake, esc_intake) that half
-    has just compiled, not compiled again; the join is then run_frame alone. With
-    NUMBA_DISABLE_JIT there is nothing to compile."""
+    """The lockstep's intake (deliver, deliver_fast, and deliver's deliver_gated without the mocap
+    input's state; their world-side callee, the rings' visibility), compiled for the types the
+    lockstep calls them with (the world kernel's and the frame's structref types, their fields'
+    types) rather than run: running them needs a World, whose kernel only the world's half builds.
+    After the controller's half, in its process: the intake's callees there are the controller's
+    intake functions (imu_in, mocap_in, power_in, gyro_intake, esc_intake) that half has just
+    compiled, not compiled again; the join is then run_frame alone. With NUMBA_DISABLE_JIT there
+    is nothing to compile."""
     from flightstack.frame import FRAME_TYPE
-    from sitl.lockstep import _visible_end, deliver, deliver_fast, deliver_gated
-    from sitl.mocap_accept import accept
+    from sitl.lockstep import _visible_end, deliver, deliver_fast
     from sitl.world import KERNEL_TYPE
 
     if not hasattr(deliver, "compile"):  # NUMBA_DISABLE_JIT: plain functions
@@ -103,28 +115,41 @@ def _intake() -> None:
     kf = KERNEL_TYPE.field_dict
     ring, state, stamp = kf["imu_r"], kf["imu_s"], kf["reads"].dtype  # a ring, a state vector, a time (int64 us)
     _visible_end.compile((ring, state, stamp, stamp))
-    accept.compile((state, state, FRAME_TYPE.field_dict["kf_x"]))  # g, a mocap ring's row, the filter's state
     for entry in (deliver, deliver_fast):
         entry.compile((KERNEL_TYPE, FRAME_TYPE, stamp))
-    deliver_gated.compile((KERNEL_TYPE, FRAME_TYPE, stamp, state))
 
 
 def _frame() -> None:
     """The frame that joins the two halves, from their cache: run_frame (its intake, deliver and
-    deliver_fast, compiled by `_intake`), then the SITL's mocap input's intake (deliver_gated with
-    its state, likewise), as sitl.process.build_sim's vehicle calls them: a vehicle then finds every
-    entry it calls cached."""
-    import numpy as np
-
+    deliver_fast, compiled by `_intake`), as sitl.process.build_sim's vehicle calls it."""
     from flightstack.controller import FlightController
     from flightstack.params.defs import make_param_table
-    from sitl.lockstep import Lockstep, deliver_gated
-    from sitl.mocap_accept import G_LEN
+    from sitl.lockstep import Lockstep
     from sitl.world import World
 
     world, fc = World("quad", seed=1), FlightController("quad", make_param_table("quad"))
     Lockstep(world, fc).step_frame()  # no supervisor, no mocap input: run_frame(..., intake=True)
-    deliver_gated(world.kernel, fc.frame, world.t_us, np.zeros(G_LEN))
+
+
+def _gated() -> None:
+    """The SITL's mocap input's intake (deliver_gated with its state, and its mocap checks `accept`),
+    which no frame calls: beside the join, from the cache of the controller's half (mocap_in, the
+    rings' visibility), for the types the SITL passes (the kernel's, the frame's, an int64 time, a
+    float64 vector). After that half, so that deliver_gated's two specialisations are saved one
+    after the other (numba's cache index of a function is read, extended and rewritten by each
+    process that saves one: at once, one could lose the other's entry). None with
+    NUMBA_DISABLE_JIT."""
+    from flightstack.frame import FRAME_TYPE
+    from sitl.lockstep import deliver_gated
+    from sitl.mocap_accept import accept
+    from sitl.world import KERNEL_TYPE
+
+    if not hasattr(deliver_gated, "compile"):
+        return
+    kf = KERNEL_TYPE.field_dict
+    state, stamp = kf["imu_s"], kf["reads"].dtype
+    accept.compile((state, state, FRAME_TYPE.field_dict["kf_x"]))  # g, a mocap ring's row, the filter's state
+    deliver_gated.compile((KERNEL_TYPE, FRAME_TYPE, stamp, state))
 
 
 def _quiet() -> None:
@@ -144,7 +169,7 @@ def _quiet() -> None:
 PROGRESS = ("first run on this machine: numba compiles the simulation and the flight stack to machine code, once "
             "(cached next to the sources: later runs load it in about a second); 60-80 s of CPU on 2 processes, "
             "about 35 s on 2 free cores, longer on a busy machine...")
-STAGES = ((_world, _controller), (_frame,))
+STAGES = ((_world, _controller), (_frame, _gated))
 QUIET_STAGE = (_quiet,)
 PARTS = tuple(part for stage in STAGES for part in stage) + QUIET_STAGE
 
