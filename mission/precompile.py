@@ -62,13 +62,14 @@ def _world() -> None:
 
 
 def _controller() -> None:
-    """The controller's compiled path: its intake through its typed API (IMU, mocap, power, FC gyro
-    and ESC samples), the frame's three stages as the lockstep calls them (`_stages`), then the
-    lockstep's intake (`_intake`)."""
+    """First the world's noise refill (`_refill`), then the controller's compiled path: its intake
+    through its typed API (IMU, mocap, power, FC gyro and ESC samples), the frame's three stages as
+    the lockstep calls them (`_stages`), then the lockstep's intake (`_intake`)."""
     from flightstack.controller import FlightController
     from flightstack.params.defs import make_param_table
     from flightstack.types import EscSample, GyroSample, ImuSample, MocapSample, PositionSetpoint, PowerSample
 
+    _refill()
     fc = FlightController("quad", make_param_table("quad"))
     fc.set_position_setpoint(PositionSetpoint(0, (0.0, 0.0, -1.0)))
     fc.set_armed(True)
@@ -79,6 +80,20 @@ def _controller() -> None:
     fc.on_esc(EscSample(1_000, (1000.0,) * 4, (1.0,) * 4, (11.1,) * 4))
     _stages(fc.frame)
     _intake()
+
+
+def _refill() -> None:
+    """The World's noise refill (sitl.world.refill_noise, with _refill_if_due and refill_rows: what
+    World.sync runs), compiled for the types the World passes (its kernel, the blocks' PCG64 states:
+    uint64 rows). A world-side part in the controller's half, which is the shorter: the world's half
+    reaches it last (its first sync, after the tare's ticks, ~25 s in), and finds it cached by then;
+    ~2 s of CPU off the longer half. With NUMBA_DISABLE_JIT nothing to compile."""
+    from numba import types
+
+    from sitl.world import KERNEL_TYPE, refill_noise
+
+    if hasattr(refill_noise, "compile"):
+        refill_noise.compile((KERNEL_TYPE, types.Array(types.uint64, 2, "C")))
 
 
 def _stages(frame) -> None:

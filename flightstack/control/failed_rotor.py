@@ -274,9 +274,12 @@ def _at(tab, lo, w, idx):
     return tab[lo * N_DESIGN + idx] * (1.0 - w) + tab[(lo + 1) * N_DESIGN + idx] * w
 
 
-@njit(cache=True, inline="always")
+@njit(**FRAME_JIT)
 def _predicted(tab, lo, w, law, s, i):
-    """Component i of the state s (one step old) predicted to now with the model and the last command."""
+    """Component i (an int64: one specialisation for the six) of the state s (one step old) predicted
+    to now with the model and the last command. Called, not inlined at numba's IR level: numba typed
+    and lowered an inlined body (with its three `_at`) anew at each of its six call sites (~1 s of a
+    cold compile); LLVM inlines it still."""
     acc = _at(tab, lo, w, D_BD + 2 * i) * law.u[0] + _at(tab, lo, w, D_BD + 2 * i + 1) * law.u[1]
     for j in range(6):
         acc += _at(tab, lo, w, D_AD + 6 * i + j) * s[j]
@@ -313,8 +316,9 @@ def failed_rotor_step(tab, law, att, rates, pos, vel, sp_pos, sp_vel, kp_xy, kd_
     # tuples, not arrays: no allocation on the compiled path (the frame's stages compile without NRT)
     s = (rates[0] - _at(tab, lo, w, D_W), rates[1] - _at(tab, lo, w, D_W + 1),
          nd[0] - _at(tab, lo, w, D_N), nd[1] - _at(tab, lo, w, D_N + 1), law.tau[0], law.tau[1])  # fmt: skip
-    x = (_predicted(tab, lo, w, law, s, 0), _predicted(tab, lo, w, law, s, 1), _predicted(tab, lo, w, law, s, 2),
-         _predicted(tab, lo, w, law, s, 3), _predicted(tab, lo, w, law, s, 4), _predicted(tab, lo, w, law, s, 5))  # fmt: skip
+    i0, i1, i2, i3, i4, i5 = np.int64(0), np.int64(1), np.int64(2), np.int64(3), np.int64(4), np.int64(5)
+    x = (_predicted(tab, lo, w, law, s, i0), _predicted(tab, lo, w, law, s, i1), _predicted(tab, lo, w, law, s, i2),
+         _predicted(tab, lo, w, law, s, i3), _predicted(tab, lo, w, law, s, i4), _predicted(tab, lo, w, law, s, i5))  # fmt: skip
     u0 = u1 = 0.0
     for j in range(6):
         u0 -= _at(tab, lo, w, D_K + j) * x[j]

@@ -302,10 +302,12 @@ def _yaw_lead(lq, rs):
     return yaw_lead(max(w / rs.shape[0], 1.0), lq[LQ_LAM], lq[LQ_KQ], lq[LQ_RES])
 
 
-@njit(cache=True, inline="always")
+@njit(**FRAME_JIT)
 def _axis_step(ls, lq, rs, o, k, law, fresh, engage, tau_mk, dt):
-    """Axis k of modes_fast's step: the gyro and torque filters, the D term and the FC rate loop
-    (law 1) or INDI (law 2); the axis's torque, N m."""
+    """Axis k (an int64: one specialisation for the three) of modes_fast's step: the gyro and torque
+    filters, the D term and the FC rate loop (law 1) or INDI (law 2); the axis's torque, N m. Called,
+    not inlined at numba's IR level: numba typed and lowered an inlined body anew at each of its three
+    call sites (~1 s of a cold compile); LLVM inlines it still."""
     if fresh:
         ls.gyro_f[k] = bq_step(lq, np.int64(LQ_GB), ls.gyro_z, 2 * k, ls.gyro_mean[k])
         ls.indi_f[k] = bq_step(lq, np.int64(LQ_IB), ls.indi_z, 2 * k, ls.gyro_mean[k])
@@ -353,9 +355,9 @@ def modes_fast(ls, lq, rs, esc, o, oq, targets, base, throttle, dt):
         _start_filters(ls, lq, rs, base)
     tau_m = _rotor_torque(lq, rs, base)
     # per axis in order, as a tuple (no list on the compiled path: the frame's stages compile without NRT)
-    torque = (_axis_step(ls, lq, rs, o, 0, law, fresh, engage, tau_m[0], dt),
-              _axis_step(ls, lq, rs, o, 1, law, fresh, engage, tau_m[1], dt),
-              _axis_step(ls, lq, rs, o, 2, law, fresh, engage, tau_m[2], dt))  # fmt: skip
+    torque = (_axis_step(ls, lq, rs, o, np.int64(0), law, fresh, engage, tau_m[0], dt),
+              _axis_step(ls, lq, rs, o, np.int64(1), law, fresh, engage, tau_m[1], dt),
+              _axis_step(ls, lq, rs, o, np.int64(2), law, fresh, engage, tau_m[2], dt))  # fmt: skip
     if lq[LQ_QUAD] > 0.5:
         mix = quad_x(torque, ls.coll, oq[ol.Q_MIX], oq[ol.Q_MIX + 1], oq[ol.Q_MIX + 2], oq[ol.Q_MIX + 3], targets)
     else:
