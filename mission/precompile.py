@@ -5,20 +5,21 @@ numba compiles the per-tick and per-frame code at its first call and caches it n
 second. A cold first trial used to compile all of it in each of its two vehicles at once, twice the
 same work. Here, before the vehicles start, the cold cache is filled by two processes that split
 the work: one compiles the world's tick (physics, environment, sensors) and the FC gyro / ESC
-switch, the other the controller's compiled path through its typed API (intake, estimator, outer
-step, thrust loops, load-cell checks, the FC gyro and ESC intake) and then, on the controller's
-intake functions it has just compiled, the lockstep's intake (`deliver`, `deliver_fast`, the SITL
-mocap input's `deliver_gated`, with their world-side callees), compiled for the types the
-lockstep passes. Then one of them compiles
+switch, the other the controller's compiled path: its intake through its typed API, the frame's
+three stages (outer, thrust tick, load-cell round with their callees: estimator, outer step,
+laws, thrust loops, health checks) compiled as the lockstep calls them, and then, on the
+controller's intake functions it has just compiled, the lockstep's intake (`deliver`,
+`deliver_fast` with their world-side callees), compiled for the types the lockstep passes. Then
 what joins the two halves, from their cache: the lockstep frame (`run_frame`), the only compiled
 entry of a vehicle (sitl.process.build_sim) besides the intake and the World's and the
-controller's own; once, not in each of the trial's two vehicles as they start side by side, while
-the caller's own preparation (`meanwhile`) runs on the other core. A run flown in-process
-(`trial --direct`, every sweep's) also flies quiet frames (sitl/quiet.py `run_quiet`, the
-commander's hold and the recorder compiled): a third stage compiles those, after the join whose
-frame they call. A warm cache costs one index read. Measured cold (bench/coldstart.py;
-docs/architecture.md "The first run and the trial over MAVLink"): the halves ~30 s of CPU each,
-the join ~2.5 s.
+controller's own; once, not in each of the trial's two vehicles as they start side by side.
+Beside it, in the other process, the SITL's mocap input's intake (`deliver_gated` with its state,
+which no frame calls), while the caller's own preparation (`meanwhile`) runs too. A run flown
+in-process (`trial --direct`, every sweep's) also flies quiet frames (sitl/quiet.py `run_quiet`,
+the commander's hold and the recorder compiled): a third stage compiles those, after the join
+whose frame they call. A warm cache costs one index read. Measured cold (bench/coldstart.py;
+docs/architecture.md "The first run and the trial over MAVLink"): the halves ~31 s of CPU each on
+a free machine, the join ~3.5 s.
 """
 
 from __future__ import annotations
@@ -62,14 +63,13 @@ def _world() -> None:
 
 
 def _controller() -> None:
-    """First the world's noise refill (`_refill`), then the controller's compiled path: its intake
-    through its typed API (IMU, mocap, power, FC gyro and ESC samples), the frame's three stages as
-    the lockstep calls them (`_stages`), then the lockstep's intake (`_intake`)."""
+    """The controller's compiled path: its intake through its typed API (IMU, mocap, power, FC gyro
+    and ESC samples), the frame's three stages as the lockstep calls them (`_stages`), then the
+    lockstep's intake (`_intake`)."""
     from flightstack.controller import FlightController
     from flightstack.params.defs import make_param_table
     from flightstack.types import EscSample, GyroSample, ImuSample, MocapSample, PositionSetpoint, PowerSample
 
-    _refill()
     fc = FlightController("quad", make_param_table("quad"))
     fc.set_position_setpoint(PositionSetpoint(0, (0.0, 0.0, -1.0)))
     fc.set_armed(True)
@@ -80,20 +80,6 @@ def _controller() -> None:
     fc.on_esc(EscSample(1_000, (1000.0,) * 4, (1.0,) * 4, (11.1,) * 4))
     _stages(fc.frame)
     _intake()
-
-
-def _refill() -> None:
-    """The World's noise refill (sitl.world.refill_noise, with _refill_if_due and refill_rows: what
-    World.sync runs), compiled for the types the World passes (its kernel, the blocks' PCG64 states:
-    uint64 rows). A world-side part in the controller's half, which is the shorter: the world's half
-    reaches it last (its first sync, after the tare's ticks, ~25 s in), and finds it cached by then;
-    ~2 s of CPU off the longer half. With NUMBA_DISABLE_JIT nothing to compile."""
-    from numba import types
-
-    from sitl.world import KERNEL_TYPE, refill_noise
-
-    if hasattr(refill_noise, "compile"):
-        refill_noise.compile((KERNEL_TYPE, types.Array(types.uint64, 2, "C")))
 
 
 def _stages(frame) -> None:
@@ -176,8 +162,9 @@ def _quiet() -> None:
     warm_up()
 
 
-# on two processes: the halves side by side, then what joins them, from their cache (all of it needs
-# both), then for runs flown in-process their quiet frames, which call the join's frame;
+# on two processes: the halves side by side, then what joins them (run_frame), from their cache (all of it needs
+# both), beside the mocap input's intake, then for runs flown in-process their quiet frames, which call the
+# join's frame;
 # bench/coldstart.py --compiles runs the parts in this order in one process
 # what the newcomer waits for, and why (measured: docs/architecture.md "The first run and the trial
 # over MAVLink")
@@ -199,7 +186,7 @@ def _timed(part) -> tuple[str, float, float, float]:
 def ensure(progress: bool = True, quiet: bool = False, meanwhile: Callable[[], None] | None = None) -> float:
     """Fill a cold cache (no-op when warm), with `quiet` also the quiet frames of runs flown
     in-process; the seconds it took. `meanwhile` (the caller's own preparation) runs in this
-    process while the last stage, a single part, compiles on one core."""
+    process while the last stage compiles (the join: run_frame and the mocap input's intake)."""
     stages = (() if warm() else STAGES) + ((QUIET_STAGE,) if quiet and not warm(True) else ())
     if not stages:
         return 0.0
