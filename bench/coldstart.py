@@ -126,7 +126,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("trees", nargs="*", type=Path)
     ap.add_argument("--compiles", nargs="*", metavar="PART",
-                    help="the precompile's parts (world, controller, frame; default all), in this order")
+                    help="the precompile's parts (world, controller, frame, gated, quiet; default all), in this order")
     ap.add_argument("--precompile", action="store_true", help="time the precompile alone (cold), not the trial")
     ap.add_argument("--top", type=int, default=25, help="with --compiles: how many of the largest to list")
     a = ap.parse_args()

@@ -169,8 +169,8 @@ def _quiet() -> None:
 # what the newcomer waits for, and why (measured: docs/architecture.md "The first run and the trial
 # over MAVLink")
 PROGRESS = ("first run on this machine: numba compiles the simulation and the flight stack to machine code, once "
-            "(cached next to the sources: later runs load it in about a second); 60-80 s of CPU on 2 processes, "
-            "about 35 s on 2 free cores, longer on a busy machine...")
+            "(cached next to the sources: later runs load it in about a second); 60-75 s of CPU on 2 processes, "
+            "about 30-35 s on 2 free cores, longer on a busy machine...")
 STAGES = ((_world, _controller), (_frame, _gated))
 QUIET_STAGE = (_quiet,)
 PARTS = tuple(part for stage in STAGES for part in stage) + QUIET_STAGE
