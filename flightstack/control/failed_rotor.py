@@ -279,7 +279,7 @@ def _predicted(tab, lo, w, law, s, i):
     """Component i (an int64: one specialisation for the six) of the state s (one step old) predicted
     to now with the model and the last command. Called, not inlined at numba's IR level: numba typed
     and lowered an inlined body (with its three `_at`) anew at each of its six call sites (~1 s of a
-    cold compile); LLVM inlines it still."""
+    cold compile); LLVM may inline the call still."""
     acc = _at(tab, lo, w, D_BD + 2 * i) * law.u[0] + _at(tab, lo, w, D_BD + 2 * i + 1) * law.u[1]
     for j in range(6):
         acc += _at(tab, lo, w, D_AD + 6 * i + j) * s[j]

@@ -307,7 +307,7 @@ def _axis_step(ls, lq, rs, o, k, law, fresh, engage, tau_mk, dt):
     """Axis k (an int64: one specialisation for the three) of modes_fast's step: the gyro and torque
     filters, the D term and the FC rate loop (law 1) or INDI (law 2); the axis's torque, N m. Called,
     not inlined at numba's IR level: numba typed and lowered an inlined body anew at each of its three
-    call sites (~1 s of a cold compile); LLVM inlines it still."""
+    call sites (~1 s of a cold compile); LLVM may inline the call still."""
     if fresh:
         ls.gyro_f[k] = bq_step(lq, np.int64(LQ_GB), ls.gyro_z, 2 * k, ls.gyro_mean[k])
         ls.indi_f[k] = bq_step(lq, np.int64(LQ_IB), ls.indi_z, 2 * k, ls.gyro_mean[k])
