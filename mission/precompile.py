@@ -108,14 +108,15 @@ def _intake() -> None:
     compiled, not compiled again; the join is then run_frame alone. With NUMBA_DISABLE_JIT there
     is nothing to compile."""
     from flightstack.frame import FRAME_TYPE
-    from sitl.lockstep import _visible_end, deliver, deliver_fast
+    from sitl.lockstep import deliver, deliver_fast
+    from sitl.sensors.clock import visible_end
     from sitl.world import KERNEL_TYPE
 
     if not hasattr(deliver, "compile"):  # NUMBA_DISABLE_JIT: plain functions
         return
     kf = KERNEL_TYPE.field_dict
     ring, state, stamp = kf["imu_r"], kf["imu_s"], kf["reads"].dtype  # a ring, a state vector, a time (int64 us)
-    _visible_end.compile((ring, state, stamp, stamp))
+    visible_end.compile((ring, state, stamp, stamp, stamp))
     for entry in (deliver, deliver_fast):
         entry.compile((KERNEL_TYPE, FRAME_TYPE, stamp))
 

@@ -53,7 +53,7 @@ from flightstack.frame import frame_arrays, loadcell_round_on, outer_stage_on, t
 from flightstack.types import ImuSample
 from sitl.mocap_accept import DONE, G_LAST_T, G_N, G_PREV, OVERRUN, STOPPED, accept
 from sitl.sensors import esc as esc_sensor
-from sitl.sensors.clock import H_COUNT, STAMP, VISIBLE
+from sitl.sensors.clock import H_COUNT, STAMP, visible_end
 from sitl.sensors.fc_gyro import RING_RATES
 from sitl.sensors.imu import RING_VALUES
 from sitl.sensors.mocap import RING_POS
@@ -74,20 +74,6 @@ _OVERRUN = "sensor ring overrun: samples pending beyond a ring's length; poll mo
 
 
 @njit(cache=True)
-def _visible_end(ring, state, read, now_us):
-    """Write count up to which a sensor's rows, read in write order from `read`, are visible at
-    now_us (World.poll_*'s rule); -1 if the ring overran."""
-    written = np.int64(state[H_COUNT])
-    rows = ring.shape[0]
-    if written - read > rows:
-        return np.int64(-1)
-    k = np.int64(read)
-    while k < written and ring[k % rows, VISIBLE] <= now_us:
-        k += 1
-    return k
-
-
-@njit(cache=True)
 def deliver_gated(k, f, now_us, g):
     """The samples visible at now_us from the world kernel k's IMU, mocap and power rings into the
     frame bundle f's intake (a FlightController's on_imu / on_mocap / on_power); advances k.reads.
@@ -96,9 +82,9 @@ def deliver_gated(k, f, now_us, g):
     take (k.reads[READ_MOCAP] is its row; the IMU samples before it are in, the power readings not
     yet). DONE; OVERRUN if a ring overran (nothing read)."""
     reads = k.reads
-    i_end = _visible_end(k.imu_r, k.imu_s, reads[READ_IMU], now_us)
-    m_end = _visible_end(k.moc_r, k.moc_s, reads[READ_MOCAP], now_us)
-    p_end = _visible_end(k.pow_r, k.pow_s, reads[READ_POWER], now_us)
+    i_end = visible_end(k.imu_r, k.imu_s, np.int64(H_COUNT), reads[READ_IMU], now_us)
+    m_end = visible_end(k.moc_r, k.moc_s, np.int64(H_COUNT), reads[READ_MOCAP], now_us)
+    p_end = visible_end(k.pow_r, k.pow_s, np.int64(H_COUNT), reads[READ_POWER], now_us)
     if i_end < 0 or m_end < 0 or p_end < 0:
         return OVERRUN
     imu_ring, mocap_ring = k.imu_r, k.moc_r
@@ -145,8 +131,8 @@ def deliver_fast(k, f, now_us):
     frame's intake (flightstack/control/modes.py gyro_intake / esc_intake: FlightController.on_gyro /
     on_esc's code), before a thrust tick; advances k.reads. False if a ring overran."""
     reads = k.reads
-    g_end = _visible_end(k.gyr_r, k.gyr_s, reads[READ_GYRO], now_us)
-    e_end = _visible_end(k.esc_r, k.esc_s, reads[READ_ESC], now_us)
+    g_end = visible_end(k.gyr_r, k.gyr_s, np.int64(H_COUNT), reads[READ_GYRO], now_us)
+    e_end = visible_end(k.esc_r, k.esc_s, np.int64(H_COUNT), reads[READ_ESC], now_us)
     if g_end < 0 or e_end < 0:
         return False
     ls = f.law

@@ -31,10 +31,10 @@ from numba import njit
 from flightstack.commander.hold import H_FUSED, H_HAS_SP, H_SP, hold_commit, hold_frame, hold_plan
 from flightstack.health.battery import C_LEN, NOT_LOW, count_step
 from flightstack.scheduler import FRAME_US
-from sitl.lockstep import _visible_end, deliver_gated, run_frame
+from sitl.lockstep import deliver_gated, run_frame
 from sitl.mocap_accept import DONE, G_LAST_T, G_N, G_NOW
 from sitl.mocap_intake import GatedIntake
-from sitl.sensors.clock import H_COUNT, STAMP, VISIBLE
+from sitl.sensors.clock import H_COUNT, STAMP, visible_end
 from sitl.sensors.loadcell import MAX_ROTORS, RING_HEALTHY
 from sitl.sensors.power import RING_I, RING_V
 from sitl.world import READ_POWER
@@ -79,14 +79,12 @@ def _after_loop_quiet(f, q, lc_ring, lc_state, lc_cur, lc_slot, now_us):
             return False
     if f.outer[0].failed != q[Q_FAILED]:
         return False
-    written, read, rows = np.int64(lc_state[H_COUNT]), lc_cur[lc_slot], lc_ring.shape[0]
-    if written - read > rows:
+    read = lc_cur[lc_slot]
+    k = visible_end(lc_ring, lc_state, np.int64(H_COUNT), read, now_us)
+    if k < 0:
         return False  # an overrun: the Python reader raises it
-    k = read
-    while k < written and lc_ring[k % rows, VISIBLE] <= now_us:
-        k += 1
     if k > read:
-        r = (k - 1) % rows
+        r = (k - 1) % lc_ring.shape[0]
         for i in range(n):
             flag = lc_ring[r, RING_HEALTHY + i] != 0.0
             if flag != (q[Q_SEEN_FLAGS + i] > 0.5) or det[i].fault != q[Q_SEEN_CODES + i]:
@@ -125,7 +123,7 @@ def run_quiet(k, f, g, h, q, lc_ring, lc_state, lc_cur, lc_slot, rec, rot, spt, 
         t = t0_us + j * FRAME_US
         out[O_FRAMES] = j
         p_first = reads[READ_POWER]
-        p_end = _visible_end(k.pow_r, k.pow_s, p_first, t)
+        p_end = visible_end(k.pow_r, k.pow_s, np.int64(H_COUNT), p_first, t)
         if p_end > p_first:
             trial[:] = count
         if p_end < 0 or not _battery(trial, q, k.pow_r, p_first, p_end):

@@ -90,7 +90,7 @@ from sitl.physics.plant import Plant, plant_outputs, plant_tick
 from sitl.physics.quaternion import euler, rotate
 from sitl.physics.rotor import hover_induced, translational_inflow_drop
 from sitl.physics.vehicle import VEHICLE_FILES, load_vehicle
-from sitl.sensors.clock import H_COUNT, H_NEXT, clock_running, start_clock, stop_clock, visible_rows
+from sitl.sensors.clock import H_COUNT, H_NEXT, clock_running, start_clock, stop_clock, visible_end
 from sitl.sensors.esc import P_RATE as ESC_RATE
 from sitl.sensors.esc import EscTelemetry, esc_sample, load_esc_params
 from sitl.sensors.fc_gyro import P_RATE as GYRO_RATE
@@ -332,7 +332,7 @@ def refill_noise(kernel, pcg):
 @njit(cache=True)
 def drain_counts(kernel, t_us, out):
     """World.sync's check of the delivered sensors' rings in one compiled call: out[s] (READ_*
-    order) is the number of rows to drain from ring s, those visible by t_us (visible_rows) if
+    order) is the number of rows to drain from ring s, those visible by t_us (visible_end) if
     at least half of the ring is unread, else 0; -1 for a ring that overran (Delivery.take raises)."""
     k = kernel
     rings = ((k.imu_r, k.imu_s), (k.moc_r, k.moc_s), (k.pow_r, k.pow_s), (k.gyr_r, k.gyr_s), (k.esc_r, k.esc_s))
@@ -341,7 +341,8 @@ def drain_counts(kernel, t_us, out):
         read = k.reads[s]
         out[s] = 0
         if 2 * (np.int64(state[H_COUNT]) - read) >= ring.shape[0]:
-            out[s] = visible_rows(ring, state, np.int64(H_COUNT), read, t_us)  # (int64: the one specialisation Delivery.take uses too)
+            end = visible_end(ring, state, np.int64(H_COUNT), read, t_us)  # (int64: the one specialisation of every reader)
+            out[s] = end - read if end >= 0 else end
 
 
 @njit(cache=True)

@@ -109,16 +109,17 @@ def open_sample(state, rate_hz, latency_us, noise, ring, t_us):
 
 
 @njit(cache=True, error_model="numpy", **NO_NRT)
-def visible_rows(ring, state, count_index, read, now_us):
-    """How many rows of `ring` after the `read` first ones are visible by `now_us` (Delivery's
-    rule: in write order, a row waits for the one before); -1 if more rows are unread than the
+def visible_end(ring, state, count_index, read, now_us):
+    """The write count up to which the rows of `ring` after the `read` first ones are visible by
+    `now_us` (the one rule of every reader of a ring: Delivery, World.sync's drains, the lockstep's
+    intake; in write order, a row waits for the one before); -1 if more rows are unread than the
     ring holds (an overrun: Delivery raises)."""
     written = np.int64(state[count_index])
     n = ring.shape[0]
     if written - read > n:
         return np.int64(-1)
-    k = np.int64(0)
-    while read + k < written and ring[(read + k) % n, VISIBLE] <= now_us:
+    k = np.int64(read)
+    while k < written and ring[k % n, VISIBLE] <= now_us:
         k += 1
     return k
 
@@ -197,10 +198,10 @@ class Delivery:
         rows at once (World.sync's half-full rings), where `poll`'s
         per-row copies cost ~3x the compiled ticks that wrote them (the plant alone, bench/plant.py)."""
         read, _ = self._unread()  # (raises on an overrun)
-        return self.take_rows(visible_rows(self.ring, self.state, self.count_index, read, now_us))
+        return self.take_rows(visible_end(self.ring, self.state, self.count_index, read, now_us) - read)
 
     def take_rows(self, k: int) -> np.ndarray:
-        """The next `k` unread rows (a count visible_rows gave) as one 2-D copy, marked read."""
+        """The next `k` unread rows (visible_end less the read ones) as one 2-D copy, marked read."""
         read = self.read
         n = self.ring.shape[0]
         start = read % n

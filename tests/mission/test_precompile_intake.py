@@ -13,11 +13,12 @@ from flightstack.controller import FlightController
 from flightstack.params.defs import make_param_table
 from mission import precompile
 from sitl import lockstep
+from sitl.sensors.clock import visible_end
 from sitl.mocap_accept import DONE, G_LEN, accept
 from sitl.world import KERNEL_FIELDS, make_kernel
 
 precompile._intake()
-entries = (lockstep.deliver, lockstep.deliver_fast, lockstep.deliver_gated, lockstep._visible_end, accept)
+entries = (lockstep.deliver, lockstep.deliver_fast, lockstep.deliver_gated, visible_end, accept)
 print(*[len(e.signatures) for e in entries])  # the controller's half: deliver's deliver_gated alone, no accept
 precompile._gated()
 print(*[len(e.signatures) for e in entries])

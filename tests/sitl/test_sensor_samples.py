@@ -13,7 +13,7 @@ import pytest
 
 from flightstack.types import EscSample, GyroSample, ImuSample, LoadCellSample, MocapSample, PowerSample, new_sample
 from sitl.sensors import fc_gyro, imu, mocap, power
-from sitl.sensors.clock import VISIBLE, visible_rows
+from sitl.sensors.clock import VISIBLE, visible_end
 from sitl.sensors.esc import CH, RING_COLS, RING_VALUES, EscTelemetry, load_esc_params
 from sitl.world import QUAD_HOVER_POINT, World
 
@@ -127,10 +127,10 @@ def test_a_seeded_worlds_polls_are_its_ring_rows_exactly():
             np.testing.assert_array_equal(_flat(s)[1:], values, err_msg=name)  # exact, a lost reply's NaN too
 
 
-def test_visible_rows_counts_in_write_order_across_the_wrap():
-    """The drains' and polls' count (sitl.sensors.clock.visible_rows): rows after the read ones,
-    in write order, up to the first not visible yet (a frame whose latency was lowered waits for
-    the one before); across the ring's end; -1 on an overrun."""
+def test_visible_end_counts_in_write_order_across_the_wrap():
+    """Every ring reader's rule (sitl.sensors.clock.visible_end, here as the rows it makes
+    visible): rows after the read ones, in write order, up to the first not visible yet (a frame
+    whose latency was lowered waits for the one before); across the ring's end; -1 on an overrun."""
     ring = np.zeros((4, 3))
     state = np.zeros(4)
     count = 2  # the write count's index in state (H_COUNT)
@@ -139,8 +139,8 @@ def test_visible_rows_counts_in_write_order_across_the_wrap():
         ring[k % 4, VISIBLE] = v
     ring[3, VISIBLE] = 50.0  # row 3 (slot 3), already read
     state[count] = 7.0
-    assert visible_rows(ring, state, count, 4, 99) == 0
-    assert visible_rows(ring, state, count, 4, 250) == 1  # row 6 is visible but waits for row 5
-    assert visible_rows(ring, state, count, 4, 300) == 3
-    assert visible_rows(ring, state, count, 3, 300) == 4  # from slot 3 on, over the ring's end
-    assert visible_rows(ring, state, count, 2, 300) == -1  # 5 unread in a ring of 4: an overrun
+    assert visible_end(ring, state, count, 4, 99) - 4 == 0
+    assert visible_end(ring, state, count, 4, 250) - 4 == 1  # row 6 is visible but waits for row 5
+    assert visible_end(ring, state, count, 4, 300) - 4 == 3
+    assert visible_end(ring, state, count, 3, 300) - 3 == 4  # from slot 3 on, over the ring's end
+    assert visible_end(ring, state, count, 2, 300) == -1  # 5 unread in a ring of 4: an overrun
