@@ -556,7 +556,10 @@ class World:
 
     def _take(self, name: str) -> list:
         sensor = self._delivered[name]
-        out = [s for rows in self._pending[name] for s in sensor.samples(rows)] + sensor.poll(self.t_us)
+        out = []
+        for rows in self._pending[name]:  # (extend: no Python loop a sample)
+            out += sensor.samples(rows)
+        out += sensor.poll(self.t_us)
         self._pending[name] = []
         return out
 
