@@ -29,14 +29,24 @@ _HEADER_LEN = 10
 
 
 class HotMessage:
-    """A decoded hot message: the fields as attributes, and pymavlink's accessors the station uses."""
+    """A decoded hot message: pymavlink's accessors the station uses and the fields as attributes,
+    read from the payload's values in wire order (`values`), which the station's collector takes as
+    they are (mission.tlog `Collector.feed`): no dict of fields built per message."""
 
-    def __init__(self, kind: str, system: int, component: int, packet: bytes, fields: dict) -> None:
-        fields.update(_kind=kind, _system=system, _component=component, _packet=packet)
-        self.__dict__ = fields  # the decoder's own dict, taken as it is: no copy per message
+    __slots__ = ("_layout", "_system", "_component", "_packet", "values")
+
+    def __init__(self, layout: "Layout", system: int, component: int, packet: bytes, values) -> None:
+        self._layout, self._system, self._component, self._packet = layout, system, component, packet
+        self.values = values
+
+    def __getattr__(self, name: str):  # a field (the slots are found before this is asked)
+        index = self._layout.index.get(name)
+        if index is None:
+            raise AttributeError(f"{self._layout.kind} has no field {name!r}")
+        return self.values[index]
 
     def get_type(self) -> str:
-        return self._kind
+        return self._layout.kind
 
     def get_srcSystem(self) -> int:  # noqa: N802 (pymavlink's names)
         return self._system
@@ -47,13 +57,26 @@ class HotMessage:
     def get_msgbuf(self) -> bytes:
         return self._packet
 
+    def get_fieldnames(self) -> list[str]:
+        return list(self._layout.index)
 
-def _layout(cls) -> tuple:
-    """(name, CRC extra as a byte, unpacker of the whole payload, field names in wire order, index of a char[] field or -1)."""
+
+@dataclass(frozen=True)
+class Layout:
+    """A hot message's wire layout, from pymavlink's class."""
+
+    kind: str
+    crc_extra: bytes  # the CRC extra as the byte the checksum ends with
+    unpacker: struct.Struct  # of the whole (untrimmed) payload
+    index: dict  # field name -> its place in wire order
+    char: int  # the place of its char[] field, or -1
+
+
+def _layout(cls) -> Layout:
     names = list(cls.ordered_fieldnames)
-    chars = [i for i, (n, t) in enumerate(zip(names, (cls.fieldtypes[cls.fieldnames.index(n)] for n in names)))
-             if t == "char"]
-    return cls.msgname, bytes((cls.crc_extra,)), cls.unpacker, names, chars[0] if chars else -1
+    chars = [i for i, n in enumerate(names) if cls.fieldtypes[cls.fieldnames.index(n)] == "char"]
+    return Layout(cls.msgname, bytes((cls.crc_extra,)), cls.unpacker, {n: i for i, n in enumerate(names)},
+                  chars[0] if chars else -1)
 
 
 HOT = {c.id: _layout(c) for c in (MAV.MAVLink_attitude_message, MAV.MAVLink_local_position_ned_message,
@@ -100,6 +123,7 @@ class Decoder:
     def datagram(self, data: bytes) -> list:
         out = []
         n, k = len(data), 0
+        hot, see = HOT, self._see
         while k < n:
             if n - k < _HEADER_LEN + 2 or data[k] != _MAGIC:
                 out.extend(self._slow(data[k:]))
@@ -110,32 +134,15 @@ class Decoder:
                 out.extend(self._slow(data[k:]))
                 break
             packet = data[k:end]
-            layout = HOT.get(low | high << 16)
-            message = self._hot(packet, length, system, component, layout) if layout and not incompat else None
+            layout = hot.get(low | high << 16)
+            message = _hot(packet, length, system, component, layout) if layout and not incompat else None
             if message is None:
                 out.extend(self._slow(packet))
             else:
-                self._see(system, component, seq)
+                see(system, component, seq)
                 out.append(message)
             k = end
         return out
-
-    @staticmethod
-    def _hot(packet: bytes, length: int, system: int, component: int, layout) -> HotMessage | None:
-        kind, crc_extra, unpacker, names, char = layout
-        body = _HEADER_LEN + length
-        if x25(packet[1:body] + crc_extra) != packet[body] | packet[body + 1] << 8:
-            return None  # let pymavlink say what is wrong with it
-        payload = packet[_HEADER_LEN:body]
-        if length < unpacker.size:  # MAVLink 2 trims the payload's trailing zeros
-            payload += bytes(unpacker.size - length)
-        values = list(unpacker.unpack(payload[: unpacker.size]))
-        if char >= 0:
-            raw = values[char].split(b"\0", 1)[0]
-            if not raw.isascii():
-                return None  # pymavlink's own text decoding
-            values[char] = raw.decode()
-        return HotMessage(kind, system, component, packet, dict(zip(names, values)))
 
     def _slow(self, data: bytes) -> list:
         parser = self.fallback
@@ -148,3 +155,22 @@ class Decoder:
         for m in got:
             self._see(m.get_srcSystem(), m.get_srcComponent(), m.get_seq())
         return got
+
+
+def _hot(packet: bytes, length: int, system: int, component: int, layout: Layout) -> HotMessage | None:
+    """The hot message of a whole unsigned packet, or None where pymavlink must say what it is
+    (a checksum that does not match, a name that is not ASCII)."""
+    body = _HEADER_LEN + length
+    if x25(packet[1:body] + layout.crc_extra) != packet[body] | packet[body + 1] << 8:
+        return None
+    unpacker = layout.unpacker
+    size = unpacker.size
+    # MAVLink 2 trims the payload's trailing zeros
+    values = unpacker.unpack(packet[_HEADER_LEN:body] + bytes(size - length) if length < size else packet[_HEADER_LEN:_HEADER_LEN + size])
+    char = layout.char
+    if char >= 0:
+        raw = values[char].split(b"\0", 1)[0]
+        if not raw.isascii():
+            return None  # pymavlink's own text decoding
+        values = (*values[:char], raw.decode(), *values[char + 1:])
+    return HotMessage(layout, system, component, packet, values)

@@ -70,6 +70,9 @@ class GroundStation:
         self.lossless = lossless
         self.ack_us = ack_us
         self.acked_us: int | None = None  # the vehicle time last echoed
+        # whether the vehicle's process still runs (None: not known); a wait fails as soon as the link
+        # is silent and it does not, instead of at its timeout
+        self.alive: Callable[[], bool] | None = None
 
     @classmethod
     def open(cls, url: str, tlog_path: str | None = None, **options) -> "GroundStation":
@@ -152,6 +155,8 @@ class GroundStation:
             batch = self._receive(min(deadline - now, 0.2), linger=resend is None)
             self._check_whole(what)
             if not batch:
+                if self.alive is not None and not self.alive():
+                    raise GcsError(f"the vehicle's process exited while waiting for {what}")
                 continue
             heard = time.monotonic()
             # the clocks, the resend and the heartbeat once per batch (a datagram is a vehicle frame),

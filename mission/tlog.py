@@ -14,9 +14,12 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-from mission.mavlink2 import mavutil
+from operator import itemgetter
 
+import numpy as np
+
+from mission.fastmav import HotMessage
+from mission.mavlink2 import mavutil
 from mission.record import Series
 
 MAV = mavutil.mavlink
@@ -67,6 +70,22 @@ class _Stream:
 TYPES = frozenset({"LOCAL_POSITION_NED", "ATT_POS_MOCAP", "ATTITUDE", "POSITION_TARGET_LOCAL_NED", "NAMED_VALUE_FLOAT", "STATUSTEXT"})
 
 
+def _places(cls, *names: str) -> itemgetter:
+    """The fields `names` of a mission.fastmav HotMessage's values (the payload in wire order)."""
+    return itemgetter(*(cls.ordered_fieldnames.index(n) for n in names))
+
+
+# per hot message: its time_boot_ms and the values a stream keeps, read from a HotMessage's values
+# without an attribute per field (a hundred messages a simulated second each, in a trial's station)
+_HOT = {
+    "ATTITUDE": _places(MAV.MAVLink_attitude_message, "time_boot_ms", "roll", "pitch", "yaw"),
+    "LOCAL_POSITION_NED": _places(MAV.MAVLink_local_position_ned_message, "time_boot_ms", "x", "y", "z"),
+    "POSITION_TARGET_LOCAL_NED": _places(MAV.MAVLink_position_target_local_ned_message, "time_boot_ms", "x", "y", "z",
+                                         "type_mask"),
+    "NAMED_VALUE_FLOAT": _places(MAV.MAVLink_named_value_float_message, "time_boot_ms", "name", "value"),
+}
+
+
 class Collector:
     """Accumulates one vehicle's messages, from a file or live from a link (the trials feed it)."""
 
@@ -80,6 +99,9 @@ class Collector:
     def feed(self, m) -> None:
         kind = m.get_type()
         if kind not in TYPES or m.get_srcSystem() != self.system:
+            return
+        if type(m) is HotMessage:
+            self._feed_hot(kind, _HOT[kind](m.values))
             return
         if kind == "STATUSTEXT":
             self.texts.append((self.last_t_us, m.text))
@@ -97,6 +119,20 @@ class Collector:
                 self._target.add(t, (m.x, m.y, m.z))
         else:
             self._named.setdefault(m.name, _Stream()).add(t, (m.value,))
+
+    def _feed_hot(self, kind: str, v: tuple) -> None:
+        """`feed`'s branches for a hot message's fields (`_HOT`: time_boot_ms first)."""
+        t = v[0] * 1000
+        if t > self.last_t_us:
+            self.last_t_us = t
+        if kind == "ATTITUDE":
+            self._att.add(t, v[1:])
+        elif kind == "LOCAL_POSITION_NED":
+            self._lpos.add(t, v[1:])
+        elif kind == "NAMED_VALUE_FLOAT":
+            self._named.setdefault(v[1], _Stream()).add(t, v[2:])
+        elif not v[4] & 0b111:  # POSITION_TARGET_LOCAL_NED: a velocity- or acceleration-only target holds no position
+            self._target.add(t, v[1:4])
 
     def latest_position(self) -> tuple[float, float, float] | None:
         """The newest LOCAL_POSITION_NED (else mocap) sample, cheaply, for waits on a live link."""

@@ -122,6 +122,11 @@ def add_parser(subparsers) -> None:
 
 
 def _run(args) -> int:
+    import os
+
+    # pymavlink's mavutil imports its `all` dialect unless told one (~70 ms of a vehicle's start);
+    # the vehicle's links speak ardupilotmega (flightstack.mavlink.links), so mavutil is told that
+    os.environ.setdefault("MAVLINK_DIALECT", "ardupilotmega")
     from sitl.process import main
 
     if args.mocap == "natnet" and args.natnet is None:

@@ -20,8 +20,7 @@ def _parser():
 
 
 def _fields(m) -> dict:
-    return {n: getattr(m, n) for n in m.get_fieldnames()} if not isinstance(m, HotMessage) else \
-        {k: v for k, v in vars(m).items() if not k.startswith("_")}
+    return {n: getattr(m, n) for n in m.get_fieldnames()}
 
 
 MESSAGES = [
@@ -46,6 +45,8 @@ def test_hot_and_other_messages_decode_as_pymavlink_does_several_to_a_datagram()
     for g, w, p in zip(got, want, packets):
         assert _fields(g) == pytest.approx(_fields(w)) and _fields(g).keys() == _fields(w).keys()
         assert (g.get_srcSystem(), g.get_srcComponent()) == (1, 1) and bytes(g.get_msgbuf()) == p
+        if isinstance(g, HotMessage):  # the payload's values, one a field, in wire order
+            assert list(g.values) == [_fields(w)[n] if n != "name" else w.name for n in type(w).ordered_fieldnames]
     assert got[2].name == "THR3" and got[3].name == "TGT10CHARS" and got[4].type_mask == 0b110111000000
 
 
@@ -72,5 +73,34 @@ def test_signed_hot_packets_go_to_pymavlink():
 
 
 def test_the_hot_set_is_the_trials_telemetry():
-    assert {layout[0] for layout in HOT.values()} == {"ATTITUDE", "LOCAL_POSITION_NED", "NAMED_VALUE_FLOAT",
+    assert {layout.kind for layout in HOT.values()} == {"ATTITUDE", "LOCAL_POSITION_NED", "NAMED_VALUE_FLOAT",
                                                       "POSITION_TARGET_LOCAL_NED"}
+
+
+def test_the_collector_keeps_the_same_telemetry_from_hot_messages_as_from_pymavlinks():
+    from mission.tlog import Collector
+
+    tx = _sender()
+    stream = [MAV.MAVLink_attitude_message(10 * k, 0.01 * k, -0.02 * k, 0.03 * k, 0.1, 0.2, 0.3) for k in range(1, 4)]
+    stream += [MAV.MAVLink_local_position_ned_message(10 * k, 0.5 * k, -0.25 * k, -1.0 - k, 0.1, 0.2, 0.3) for k in range(1, 4)]
+    stream += [MAV.MAVLink_named_value_float_message(40, name, v) for name, v in ((b"THR0", 1.25), (b"THR1", -2.5))]
+    stream += [MAV.MAVLink_position_target_local_ned_message(ms, MAV.MAV_FRAME_LOCAL_NED, mask, 1.5, -0.5, -2.0,
+                                                             0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+               for ms, mask in ((50, 0b110111000000), (60, 0b110111000111))]  # the second: velocity-only, no position kept
+    packets = [m.pack(tx) for m in stream]
+    hot, slow = Collector(1), Collector(1)
+    for m in Decoder(_parser()).datagram(b"".join(packets)):
+        assert isinstance(m, HotMessage)
+        hot.feed(m)
+    for p in packets:
+        slow.feed(_parser().decode(bytearray(p)))
+    a, b = hot.telemetry(), slow.telemetry()
+    assert hot.last_t_us == slow.last_t_us == 60_000
+    for name in ("attitude", "local_position", "target"):
+        sa, sb = getattr(a, name), getattr(b, name)
+        assert (sa.t_us == sb.t_us).all() and (sa.values == sb.values).all() and sa.values.shape == sb.values.shape
+    assert a.attitude.values[:, 1].tolist() == pytest.approx([-0.02, -0.04, -0.06])
+    assert a.target.values.tolist() == [[1.5, -0.5, -2.0]]
+    assert sorted(a.named) == sorted(b.named) == ["THR0", "THR1"]
+    assert [a.named[n].values.tolist() for n in ("THR0", "THR1")] == [[1.25], [-2.5]] == \
+        [b.named[n].values.tolist() for n in ("THR0", "THR1")]

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import socket
 
-from mission.gcs import GroundStation
+import pytest
+
+from mission.gcs import GcsError, GroundStation
 from mission.mavlink2 import mavutil
 
 MAV = mavutil.mavlink
@@ -109,3 +111,15 @@ def test_a_wait_for_an_answer_reads_it_at_once_a_wait_on_telemetry_lingers(monke
             gs.close()
     assert got.param_value == 10.0 and got2.time_boot_ms == 10
     assert naps == ["|", gcs.LINGER_S]
+
+
+def test_a_wait_ends_as_soon_as_the_vehicles_process_is_gone():
+    # a trial's job flies in a thread (mission.trial): a vehicle stopped by Ctrl-C must end its wait
+    # with that reason, not with the wait's own timeout
+    gs = GroundStation.open("udpin:127.0.0.1:0")
+    gs.alive = lambda: False
+    try:
+        with pytest.raises(GcsError, match="process exited while waiting for the heartbeat"):
+            gs.wait(lambda m: True, 3.0, "the heartbeat")
+    finally:
+        gs.close()
