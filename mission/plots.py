@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import sys
+import traceback
 from pathlib import Path
 
 import matplotlib
@@ -33,7 +36,7 @@ def _save(fig, out: Path, name: str) -> Path:
     return path
 
 
-def pitch(protocol: Protocol, a: Analysis, out: Path) -> Path:
+def pitch(protocol: Protocol, a: Analysis):
     modes = list(a.aligned)
     fig, axes = plt.subplots(len(modes), 1, figsize=(8, 2.8 * len(modes)), sharex=True, sharey=True, squeeze=False)
     for ax, mode in zip(axes[:, 0], modes):
@@ -46,10 +49,10 @@ def pitch(protocol: Protocol, a: Analysis, out: Path) -> Path:
         _overlay(ax, protocol, a.tau)
     axes[-1, 0].set_xlabel("time from disturbance start (s)")
     fig.suptitle(f"{protocol.name}: pitch")
-    return _save(fig, out, "pitch.png")
+    return fig
 
 
-def thrust(protocol: Protocol, a: Analysis, out: Path) -> Path:
+def thrust(protocol: Protocol, a: Analysis):
     modes = list(a.aligned)
     fig, axes = plt.subplots(len(modes), 1, figsize=(8, 2.8 * len(modes)), sharex=True, sharey=True, squeeze=False)
     for ax, mode in zip(axes[:, 0], modes):
@@ -61,10 +64,10 @@ def thrust(protocol: Protocol, a: Analysis, out: Path) -> Path:
         _overlay(ax, protocol, a.tau)
     axes[-1, 0].set_xlabel("time from disturbance start (s)")
     fig.suptitle(f"{protocol.name}: measured rotor thrust, mean over runs")
-    return _save(fig, out, "thrust.png")
+    return fig
 
 
-def net_thrust(protocol: Protocol, a: Analysis, out: Path) -> Path:
+def net_thrust(protocol: Protocol, a: Analysis):
     fig, ax = plt.subplots(figsize=(8, 3))
     for mode, al in a.aligned.items():
         ax.plot(a.tau, al.thrust.sum(axis=2).mean(axis=0), color=COLOURS.get(mode), label=mode)
@@ -73,10 +76,10 @@ def net_thrust(protocol: Protocol, a: Analysis, out: Path) -> Path:
     ax.legend(loc="upper left", fontsize=8)
     _overlay(ax, protocol, a.tau)
     fig.suptitle(f"{protocol.name}: net thrust, mean over runs")
-    return _save(fig, out, "net_thrust.png")
+    return fig
 
 
-def norm_error(protocol: Protocol, a: Analysis, out: Path) -> Path:
+def norm_error(protocol: Protocol, a: Analysis):
     ebar = {m: al.error.mean(axis=0) for m, al in a.aligned.items() if al.error is not None}
     norm = metrics.normalize(ebar, metrics.window_mask(a.tau, protocol.window))
     fig, ax = plt.subplots(figsize=(8, 3))
@@ -87,10 +90,10 @@ def norm_error(protocol: Protocol, a: Analysis, out: Path) -> Path:
     ax.legend(loc="upper left", fontsize=8)
     _overlay(ax, protocol, a.tau)
     fig.suptitle(f"{protocol.name}: run-averaged position error / its maximum over both controllers")
-    return _save(fig, out, "norm_error.png")
+    return fig
 
 
-def open_loop_thrust(protocol: Protocol, a: Analysis, out: Path) -> Path:
+def open_loop_thrust(protocol: Protocol, a: Analysis):
     """The paper's Fig. vortex-effects-open-loop: the fixed-command rotor's measured thrust through
     the disturbance (every run, their mean and spread), the disturbance intensity overlaid."""
     t = a.aligned[next(iter(a.aligned))].thrust[:, :, 0]
@@ -108,15 +111,42 @@ def open_loop_thrust(protocol: Protocol, a: Analysis, out: Path) -> Path:
     _overlay(ax, protocol, a.tau)
     fig.suptitle(f"{protocol.name}: rig locked level, rotor at a fixed throttle {o['command_throttle']:.3f}; "
                  f"at 100 %: x{o['thrust_at_peak_ratio']:.2f}", fontsize=10)
-    return _save(fig, out, "thrust.png")
+    return fig
 
 
-def all_figures(protocol: Protocol, a: Analysis, out: Path) -> list[Path]:
+def all_figures(protocol: Protocol, a: Analysis, out: Path, processes: bool = True) -> list[Path]:
+    """Every figure of the trial, as out/<name>.png. `processes`: each but the last is drawn in a
+    forked copy of this process, side by side (the figures were ~1 s of one core after the jobs,
+    while the other idled); the files are the same bytes either way."""
     if protocol.open_loop:  # the beam is held: its pitch says nothing
-        return [open_loop_thrust(protocol, a, out)]
-    paths = [pitch(protocol, a, out), thrust(protocol, a, out)]
-    if protocol.net_thrust:
-        paths.append(net_thrust(protocol, a, out))
-    if any(al.error is not None for al in a.aligned.values()):
-        paths.append(norm_error(protocol, a, out))
-    return paths
+        figures = [("thrust.png", open_loop_thrust)]
+    else:
+        figures = [("pitch.png", pitch), ("thrust.png", thrust)]
+        if protocol.net_thrust:
+            figures.append(("net_thrust.png", net_thrust))
+        if any(al.error is not None for al in a.aligned.values()):
+            figures.append(("norm_error.png", norm_error))
+    forked = processes and hasattr(os, "fork")
+    children = [_forked(name, make, protocol, a, out) for name, make in figures[:-1]] if forked else []
+    for name, make in figures[len(children):]:
+        _save(make(protocol, a), out, name)
+    failed = [name for (name, _), pid in zip(figures, children) if os.waitpid(pid, 0)[1] != 0]
+    if failed:
+        raise RuntimeError(f"figure(s) {', '.join(failed)} failed (the traceback is on stderr above)")
+    return [out / name for name, _ in figures]
+
+
+def _forked(name: str, make, protocol: Protocol, a: Analysis, out: Path) -> int:
+    """The pid of a fork that draws and saves one figure, then exits (1, the traceback on stderr, if it failed)."""
+    pid = os.fork()
+    if pid:
+        return pid
+    code = 1
+    try:
+        _save(make(protocol, a), out, name)
+        code = 0
+    except BaseException:  # noqa: BLE001 (the parent reports it; the fork must never return into its caller)
+        traceback.print_exc()
+    finally:
+        sys.stderr.flush()
+        os._exit(code)

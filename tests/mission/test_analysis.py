@@ -1,6 +1,7 @@
 """Trial analysis on synthetic records with known answers; the summary schema of issue 5."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -106,3 +107,19 @@ def test_modes_whose_runs_started_apart_are_not_paired():
     recs = {"classic": synthetic(p, "classic", 2, 20.0, 0.0, 0.0), "fc": synthetic(p, "fc", 2, 1.0, 0.0, 0.0, lead_us=5_100_000)}
     with pytest.raises(ValueError, match="fc's disturbance starts .* differ from classic's"):
         analysis.analyse(p, recs, seed=1)
+
+
+def test_the_figures_drawn_in_forks_are_the_same_files(tmp_path, monkeypatch):
+    p = protocols.get("seesaw-inflow")
+    recs = {"thrust": synthetic(p, "thrust", 2, 5.0, 0.0, 0.0), "classic": synthetic(p, "classic", 2, 30.0, 0.12, 0.0)}
+    a = analysis.analyse(p, recs, seed=3)
+    one, forked = tmp_path / "one", tmp_path / "forked"
+    one.mkdir(), forked.mkdir()
+    serial = plots.all_figures(p, a, one, processes=False)
+    forks = []
+    fork = os.fork
+    monkeypatch.setattr(os, "fork", lambda: forks.append(1) or fork())
+    side_by_side = plots.all_figures(p, a, forked)
+    assert [f.name for f in serial] == [f.name for f in side_by_side] == ["pitch.png", "thrust.png", "net_thrust.png"]
+    assert len(forks) == 2  # every figure but the last in a fork of its own
+    assert all((one / f.name).read_bytes() == (forked / f.name).read_bytes() for f in serial)
