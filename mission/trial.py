@@ -19,7 +19,7 @@ import multiprocessing
 import queue as queues
 import tempfile
 import threading
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -99,41 +99,32 @@ def _prefetch_report() -> threading.Thread:
 
 def fly_jobs(jobs: list[Job], workers: int, progress: bool = True, prefetch: bool = False) -> list[Record]:
     """Every job's record, in job order; a progress bar counts finished runs. `prefetch`: the
-    report's modules are imported while the workers fly (`_prefetch_report`). Jobs over MAVLink fly
-    in threads of this process: each is a ground station whose vehicle is a process of its own, so a
-    worker process per job was a fork, a Manager's process and a second interpreter's work for the
-    station's ~1 s of decoding; jobs flown in process (`direct`) get worker processes."""
+    report's modules are imported while the workers fly (`_prefetch_report`)."""
     with tqdm(total=sum(j.runs for j in jobs), unit="run", disable=not progress, desc="trial") as bar:
         if workers <= 1:
             return [fly_job(j, lambda k: bar.update(1)) for j in jobs]
-        # longest jobs first, so the last one to start is a short one
-        order = sorted(range(len(jobs)), key=lambda i: -jobs[i].protocol.run_s * jobs[i].runs)
-        if any(j.direct for j in jobs):
-            with multiprocessing.Manager() as manager, ProcessPoolExecutor(max_workers=workers) as pool:
-                return _collect(jobs, order, pool, manager.Queue(), bar, prefetch)
-        with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="job") as pool:
-            return _collect(jobs, order, pool, queues.Queue(), bar, prefetch)
-
-
-def _collect(jobs: list[Job], order: list[int], pool, done, bar, prefetch: bool) -> list[Record]:
-    submitted = {i: pool.submit(_worker, jobs[i], done) for i in order}
-    futures = [submitted[i] for i in range(len(jobs))]
-    # after the submits: no worker is forked while the thread imports; joined however the
-    # jobs end, so no import is left half done when a failed trial's process exits
-    prefetching = _prefetch_report() if prefetch else None
-    try:
-        while not all(f.done() for f in futures):
+        with multiprocessing.Manager() as manager, ProcessPoolExecutor(max_workers=workers) as pool:
+            done = manager.Queue()
+            # longest jobs first, so the last one to start is a short one
+            order = sorted(range(len(jobs)), key=lambda i: -jobs[i].protocol.run_s * jobs[i].runs)
+            submitted = {i: pool.submit(_worker, jobs[i], done) for i in order}
+            futures = [submitted[i] for i in range(len(jobs))]
+            # after the submits: no worker is forked while the thread imports; joined however the
+            # jobs end, so no import is left half done when a failed trial's process exits
+            prefetching = _prefetch_report() if prefetch else None
             try:
-                done.get(timeout=0.2)
-                bar.update(1)
-            except queues.Empty:
-                pass
-        while not done.empty():
-            bar.update(done.get())
-        return [f.result() for f in futures]
-    finally:
-        if prefetching is not None:
-            prefetching.join()
+                while not all(f.done() for f in futures):
+                    try:
+                        done.get(timeout=0.2)
+                        bar.update(1)
+                    except queues.Empty:
+                        pass
+                while not done.empty():
+                    bar.update(done.get())
+                return [f.result() for f in futures]
+            finally:
+                if prefetching is not None:
+                    prefetching.join()
 
 
 def run_trials(names: list[str], modes: list[str], runs: int | None, seed: int, out: Callable[[str], Path] | None,

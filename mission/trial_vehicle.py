@@ -171,8 +171,7 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, worl
         "--param", f"{script.HOLD}={script.ARM_AT_US * 1e-6:g}", "--param", f"SIM_ACK_LEAD={ACK_LEAD_S:g}",
         *world.cli(), *(["--lock-level"] if protocol.lock_level else []), *(chain[0] if chain else ()))
     proc = subprocess.Popen(cmd, env={**CHILD_ENV, **env}, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr)
-    # a job flies in a thread of the trial (mission.trial): a vehicle stopped by Ctrl-C (or crashed)
-    # ends its wait at once, not after STEP_TIMEOUT_S
+    # a vehicle that crashed or was stopped ends the station's wait at once, not after STEP_TIMEOUT_S
     gs.alive = lambda: proc.poll() is None
     bridge = None
     if chain:  # its once-a-second report (rate, latency, drops) beside the vehicle's logs

@@ -114,8 +114,8 @@ def test_a_wait_for_an_answer_reads_it_at_once_a_wait_on_telemetry_lingers(monke
 
 
 def test_a_wait_ends_as_soon_as_the_vehicles_process_is_gone():
-    # a trial's job flies in a thread (mission.trial): a vehicle stopped by Ctrl-C must end its wait
-    # with that reason, not with the wait's own timeout
+    # a vehicle stopped (Ctrl-C) or crashed ends a wait with that reason at once,
+    # not with the wait's own timeout
     gs = GroundStation.open("udpin:127.0.0.1:0")
     gs.alive = lambda: False
     try:
