@@ -54,6 +54,7 @@ class Job:
     settings: Settings = Settings()  # --set: world overrides and flight-stack parameters
     fixed: dict | None = None  # parameters of the open-loop command (TFB_OUT_MIN = TFB_OUT_MAX)
     mocap: str = "internal"  # "natnet": the MAVLink job's position comes through NatNet and a mocap-bridge
+    ulog: bool = False  # the MAVLink job's vehicle also writes its .ulg of every loop signal (~45 % of its frame)
 
     @property
     def protocol(self) -> protocols.Protocol:
@@ -70,7 +71,7 @@ def fly_job(job: Job, on_run: Callable[[int], None]) -> Record:
     speed = SITL_SPEED if job.mocap == "internal" else CHAIN_SPEED
     with tempfile.TemporaryDirectory() as tmp:
         logs = str(Path(job.out or tmp) / f"logs-{job.mode}")
-        with trial_vehicle.over_mavlink(protocol, job.seed, speed, logs, job.settings, job.mocap) as v:
+        with trial_vehicle.over_mavlink(protocol, job.seed, speed, logs, job.settings, job.mocap, job.ulog) as v:
             return script.fly(v, protocol, job.mode, job.runs, on_run, params)
 
 
@@ -129,10 +130,11 @@ def fly_jobs(jobs: list[Job], workers: int, progress: bool = True, prefetch: boo
 
 def run_trials(names: list[str], modes: list[str], runs: int | None, seed: int, out: Callable[[str], Path] | None,
                workers: int, direct: bool, progress: bool = True, settings: Settings = Settings(),
-               mocap: str = "internal") -> dict[str, Analysis]:
+               mocap: str = "internal", ulog: bool = False) -> dict[str, Analysis]:
     """Fly, analyse and write every named trial; `out(name)` is that trial's folder (None: write no
     files); `runs` None flies each protocol's own count (the paper's 10); `mocap` "natnet": the
-    MAVLink jobs take position through NatNet and a mocap-bridge. Bad modes or --set changes raise
+    MAVLink jobs take position through NatNet and a mocap-bridge; `ulog`: their vehicles write a .ulg
+    beside the .tlog (mission.trial_vehicle). Bad modes or --set changes raise
     ValueError (settings.SettingsError) before anything flies."""
     for m in modes:
         script.mode_params(m)  # refuse an unknown mode before anything flies
@@ -144,7 +146,7 @@ def run_trials(names: list[str], modes: list[str], runs: int | None, seed: int, 
     commands = {n: balance.calm_command(p, seed, settings) for n, p in chosen.items() if p.open_loop}
     jobs = [
         Job(n, m, runs or p.runs, seed, direct, str(folders[n]) if n in folders else None, settings,
-            {"TFB_OUT_MIN": commands[n], "TFB_OUT_MAX": commands[n]} if n in commands else None, mocap)
+            {"TFB_OUT_MIN": commands[n], "TFB_OUT_MAX": commands[n]} if n in commands else None, mocap, ulog)
         for n, p in chosen.items() for m in (p.modes or modes)
     ]
     records = fly_jobs(jobs, workers, progress, prefetch=bool(folders))

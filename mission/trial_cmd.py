@@ -29,6 +29,9 @@ def add_parser(sub) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="set",
                    help="for these runs: a world constant by its parameter-file key (e.g. fan.jet.test_speed=6, "
                         "rotor.radius=0.05) or a flight-stack parameter (e.g. ATT_P_P=0.4); repeatable")
+    p.add_argument("--ulog", action="store_true",
+                   help="over MAVLink, each vehicle also writes its .ulg of every loop signal beside its .tlog "
+                        "(logs-<mode>/; off by default: it was ~45 %% of a vehicle's CPU)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -64,7 +67,7 @@ def run(args) -> int:
     precompile.ensure(progress=not args.quiet, quiet=args.direct, meanwhile=import_report)
     try:
         results = run_trials(names, modes, args.runs, args.seed, folder, args.workers, args.direct, not args.quiet, settings,
-                             args.mocap)
+                             args.mocap, args.ulog)
     except SettingsError as e:  # refused before any folder is made or anything flies
         print(f"error: {e}", file=sys.stderr)
         return 2

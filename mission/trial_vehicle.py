@@ -150,9 +150,10 @@ class TrialVehicle:
 
 
 def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, world: Settings = Settings(),
-                 mocap: str = "internal") -> TrialVehicle:
+                 mocap: str = "internal", ulog: bool = False) -> TrialVehicle:
     """A `flightstack sitl` process of the trial's vehicle, sending to a free loopback port; the
-    vehicle's own logs (.tlog of every message, .ulg of every loop signal) go to `log_dir`. The
+    vehicle's own logs go to `log_dir`: its .tlog of every message and, with `ulog`, its .ulg of
+    every loop signal (left out by default: writing it was ~45 % of the vehicle's frame). The
     world's overrides go on its command line (`--set`), a locked rig as `--lock-level`.
     mocap "natnet": its position comes only through its NatNet server and a `flightstack mocap-bridge`.
     Also on its command line: the script's first hold (the vehicle holds at ARM_AT_US however late
@@ -165,11 +166,7 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, worl
     port = gs.conn.port.getsockname()[1]
     stderr = tempfile.TemporaryFile()
     chain = _mocap_chain() if mocap == "natnet" else None
-    cmd, env = child.flightstack(
-        "sitl", "--vehicle", protocol.vehicle, "--seed", str(seed), "--speed", str(speed),
-        "--mavlink", f"udpout:127.0.0.1:{port}", "--log-dir", log_dir,
-        "--param", f"{script.HOLD}={script.ARM_AT_US * 1e-6:g}", "--param", f"SIM_ACK_LEAD={ACK_LEAD_S:g}",
-        *world.cli(), *(["--lock-level"] if protocol.lock_level else []), *(chain[0] if chain else ()))
+    cmd, env = child.flightstack(*vehicle_args(protocol, seed, speed, port, log_dir, world, ulog), *(chain[0] if chain else ()))
     proc = subprocess.Popen(cmd, env={**CHILD_ENV, **env}, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr)
     # a vehicle that crashed or was stopped ends the station's wait at once, not after STEP_TIMEOUT_S
     gs.alive = lambda: proc.poll() is None
@@ -194,6 +191,15 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, worl
         stderr.close()
 
     return TrialVehicle(gs, protocol, diagnose, release)
+
+
+def vehicle_args(protocol: Protocol, seed: int, speed: float, port: int, log_dir: str, world: Settings,
+                 ulog: bool) -> list[str]:
+    """`flightstack sitl`'s arguments for a trial's vehicle sending to the station's loopback `port`."""
+    return ["sitl", "--vehicle", protocol.vehicle, "--seed", str(seed), "--speed", str(speed),
+            "--mavlink", f"udpout:127.0.0.1:{port}", "--log-dir", log_dir, *([] if ulog else ["--no-ulog"]),
+            "--param", f"{script.HOLD}={script.ARM_AT_US * 1e-6:g}", "--param", f"SIM_ACK_LEAD={ACK_LEAD_S:g}",
+            *world.cli(), *(["--lock-level"] if protocol.lock_level else [])]
 
 
 def _mocap_chain() -> tuple[list[str], list[str]]:

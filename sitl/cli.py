@@ -105,6 +105,9 @@ def add_parser(subparsers) -> None:
                    help="override a world constant by its parameter-file key, e.g. fan.jet.test_speed=6 (repeatable)")
     p.add_argument("--lock-level", action="store_true", help="rigs: hold the beam level (the paper's open-loop thrust test)")
     p.add_argument("--log-dir", default="logs", metavar="DIR", help="where the .tlog and .ulg go (default ./logs)")
+    p.add_argument("--no-ulog", action="store_true",
+                   help="write only the .tlog to --log-dir, not the .ulg of every loop signal (about 45 %% of a "
+                        "frame's CPU: a trial's vehicles leave it out unless `flightstack trial --ulog`)")
     p.add_argument("--duration", type=positive, default=None, metavar="S", help="stop after S simulated seconds (> 0)")
     p.add_argument("--speed", type=_speed, default=1.0, metavar="FACTOR",
                    help="simulated seconds per wall second (1 real time; >= 1e6 or 'inf': as fast as possible)")

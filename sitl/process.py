@@ -193,10 +193,11 @@ class Sitl:
     def __init__(self, world, fc, params: ParamTable, vehicle: str, origin: GeoOrigin, urls, *,
                  signing_key: bytes | None = None, log_dir: str | None = None, speed: float = 1.0,
                  duration_s: float | None = None, runner=None, natnet: tuple[str, int] | None = None,
-                 mocap: str = "internal") -> None:
+                 mocap: str = "internal", ulog: bool = True) -> None:
         """`runner(world, fc, supervisor)` makes the frame runner (default sitl.lockstep.Lockstep);
         `natnet` (host, command port) streams the Optitrack over NatNet; `mocap` "natnet" stops
-        the in-process feed, so position reaches the flight stack only from a mocap bridge."""
+        the in-process feed, so position reaches the flight stack only from a mocap bridge; `ulog`
+        False: of the logs in `log_dir`, the tlog alone."""
         if runner is None:
             from sitl.lockstep import Lockstep as runner  # compiled frame: imported with the world it runs
 
@@ -222,11 +223,11 @@ class Sitl:
         self.commander.health.link.signing = signing_key is not None
         self._adc_ok = (True,) * fc.n_rotors
         self._loadcells_seen: tuple | None = None  # (ADC flags, fault codes) the last frame acted on
-        self.log = self._open_log(stem, world.t_us, vehicle, origin) if stem else None
+        self.log = self._open_log(stem, world.t_us, vehicle, origin) if stem and ulog else None
         self._loadcell_rounds = self._loadcell_reader(world)
         self.lockstep = runner(world, _MocapOverMavlink(fc, self.endpoint, self.log, mocap == "internal"),
                                supervisor=self._supervise)
-        self.log_paths = [str(stem.with_suffix(s)) for s in (".tlog", ".ulg")] if stem else []
+        self.log_paths = [str(stem.with_suffix(s)) for s in (".tlog", ".ulg")[: 2 if ulog else 1]] if stem else []
         self.stop_requested = False
         self.stop_reason = "--duration"  # or the signal's name
         self._hold_us: int | None = None  # SIM_HOLD_AT as the frame it holds at (None: runs), read every frame
@@ -472,7 +473,8 @@ def build(args) -> Sitl:
     key = key_from_passphrase(args.signing_key) if args.signing_key is not None else None
     return build_sim(args.vehicle, args.seed, args.mavlink or list(DEFAULT_URLS), params, args.home.origin,
                      args.home.yaw_deg, dict(args.world_set), args.lock_level, signing_key=key, log_dir=args.log_dir,
-                     speed=args.speed, duration_s=args.duration, natnet=args.natnet, mocap=args.mocap)
+                     speed=args.speed, duration_s=args.duration, natnet=args.natnet, mocap=args.mocap,
+                     ulog=not args.no_ulog)
 
 
 def main(args) -> int:

@@ -82,3 +82,14 @@ def test_parameter_file_then_param_options(tmp_path):
         assert sim.world.fan.throttle_percent == pytest.approx(45.0)  # the SIM_ knob reached the world
     finally:
         sim.close()
+
+
+def test_no_ulog_writes_the_tlog_alone(tmp_path, gcs):
+    out = subprocess.run(
+        [sys.executable, "-m", "flightstack", "sitl", "--duration", "1", "--speed", "1e9", "--mavlink", gcs.url,
+         "--log-dir", str(tmp_path), "--no-ulog"],
+        capture_output=True, text=True, timeout=300,  # guard: a cold start compiles numba code
+    )
+    assert out.returncode == 0, out.stderr
+    assert [p.suffix for p in tmp_path.iterdir()] == [".tlog"]
+    assert {m.get_type() for m in read_tlog(tmp_path, ["ATT_POS_MOCAP", "HEARTBEAT"])} == {"ATT_POS_MOCAP", "HEARTBEAT"}

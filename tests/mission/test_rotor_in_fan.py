@@ -65,7 +65,7 @@ def test_a_weak_fan_set_from_the_command_line_leaves_the_rotor_in_calm_air(tmp_p
     parameters reach the vehicle over the parameter protocol (the SITL's own .ulg logs them)."""
     args = ["trial", "rotor-in-fan", "--runs", "1", "--seed", "2", "--quiet", "--set", "fan.jet.test_speed=0.2", "--set", "TFB_FILT_HZ=3"]
     assert main([*args, "--direct", "--out", str(tmp_path / "d")]) == 0
-    assert main([*args, "--out", str(tmp_path / "m")]) == 0
+    assert main([*args, "--ulog", "--out", str(tmp_path / "m")]) == 0  # its vehicle's .ulg, read below
     d, m = (json.loads((tmp_path / k / "summary.json").read_text()) for k in "dm")
     assert d["open_loop"] == m["open_loop"]  # bit-identical both ways
     assert d["set"] == {"fan.jet.test_speed": 0.2, "TFB_FILT_HZ": 3}
