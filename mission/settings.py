@@ -14,6 +14,7 @@ air before the disturbance to measure against) is refused the same way.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 # parameters the trial script itself drives: a --set of them would be overwritten or break the timeline
 SCRIPT_PARAMS = ("TFB_ENABLE", "SIM_HOLD_AT", "SIM_ACK_LEAD", "SIM_FAN_SEQ", "SIM_PLATE_SEQ", "SIM_FAN_POS", "SIM_FAN_THR")
@@ -60,10 +61,31 @@ def parse(assignments: list[str]) -> Settings:
     return Settings(world, params)
 
 
+# what passed check(): a sweep's worker checks every task's point before it flies it (mission.trial
+# run_trials), the same few points over and over, each a World built (~2.5 % of a run's CPU). The
+# key holds the shipped parameter files' texts, so a file changed on disk is checked anew.
+_passed: set = set()
+
+
+def _key(settings: Settings, trials: list[str]) -> tuple:
+    import sitl.config
+
+    files = tuple((f.name, f.read_text()) for f in sorted(Path(sitl.config.__file__).parent.glob("*.toml")))
+    return tuple(trials), repr(sorted(settings.world.items())), repr(sorted(settings.params.items())), files
+
+
 def check(settings: Settings, trials: list[str]) -> None:
     """Refuse what any of the named trials' runs would refuse: a parameter the script drives, a value
     the parameter table or the world's files refuse, or a fan schedule / plate cycle the trial's
-    timeline cannot follow (mission.script, mission.analysis)."""
+    timeline cannot follow (mission.script, mission.analysis). What passed once passes at once."""
+    key = _key(settings, trials)
+    if key in _passed:
+        return
+    _check(settings, trials)
+    _passed.add(key)
+
+
+def _check(settings: Settings, trials: list[str]) -> None:
     from mission import analysis, protocols, script
     from sitl.config import ConfigError
 
