@@ -53,7 +53,6 @@ from functools import lru_cache
 
 import numpy as np
 from numba import njit
-from scipy.interpolate import PchipInterpolator
 
 from sitl.borrowed import NO_NRT
 from sitl.fastmath import FASTMATH
@@ -180,10 +179,40 @@ def axial_thrust_rms(x):
     return axial_thrust_cv(x) * axial_thrust_ratio(x)
 
 
+def _pchip_end_slope(h0, h1, m0, m1):
+    """The PCHIP's slope at an end knot: the one-sided three-point estimate, kept to the curve's shape."""
+    d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    if np.sign(d) != np.sign(m0):
+        return 0.0
+    if np.sign(m0) != np.sign(m1) and abs(d) > 3.0 * abs(m0):
+        return 3.0 * m0
+    return d
+
+
 def segment_coefficients(x, y):
-    """Per segment j of the PCHIP through knots (x, y) (Fritsch-Carlson slopes,
-    scipy.interpolate.PchipInterpolator), the coefficients c0..c3 of its cubic in (x - x_j)."""
-    return PchipInterpolator(x, y).c[::-1].T.ravel()
+    """Per segment j of the PCHIP through knots (x, y) (Fritsch-Carlson slopes), the coefficients
+    c0..c3 of its cubic in (x - x_j): scipy.interpolate.PchipInterpolator's, by its operations in
+    its order, so to the bit (tests/sitl/test_pchip_coefficients.py), without importing
+    scipy.interpolate (~0.2 s of CPU in every process that builds a world: a sweep's workers)."""
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError(f"PCHIP knots must be finite, got {x.tolist()}, {y.tolist()}")
+    h = x[1:] - x[:-1]
+    m = (y[1:] - y[:-1]) / h
+    d = np.zeros_like(y)
+    if y.size == 2:  # a line
+        d[:] = m[0]
+    else:
+        s = np.sign(m)
+        flat = (s[1:] != s[:-1]) | (m[1:] == 0) | (m[:-1] == 0)  # an extremum or a flat side: slope 0
+        w1, w2 = 2 * h[1:] + h[:-1], h[1:] + 2 * h[:-1]
+        with np.errstate(divide="ignore", invalid="ignore"):  # where m is 0: flat, not used
+            mean = (w1 / m[:-1] + w2 / m[1:]) / (w1 + w2)  # the weighted harmonic mean's reciprocal
+        d[1:-1][~flat] = 1.0 / mean[~flat]
+        d[0] = _pchip_end_slope(h[0], h[1], m[0], m[1])
+        d[-1] = _pchip_end_slope(h[-1], h[-2], m[-1], m[-2])
+    t = (d[:-1] + d[1:] - 2 * m) / h
+    return np.stack((y[:-1], d[:-1], (m - d[:-1]) / h - t, t / h), axis=1).ravel()
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
