@@ -6,6 +6,11 @@
                                             process, the precompile's own line), then the second
                                             (warm); the load average around each
     python bench/coldstart.py --precompile [TREE ...]  the same for the precompile alone, cold
+    python bench/coldstart.py --install [REV ...]   the README's first command as a newcomer runs it: for
+                                            each commit (default HEAD) of this repository, a fresh
+                                            clone and venv, `pip install .`, then the first and the
+                                            second `flightstack trial hover-over-fan`, each timed
+                                            (wall, CPU); last line `install_and_first_s=<seconds>`
     python bench/coldstart.py --compiles [PART ...]  instead: the precompile's parts in this process one
                                             after the other from a cold cache, numba's compile
                                             events per function: every specialisation's own
@@ -122,6 +127,33 @@ def compiles(parts: list[str], top: int) -> None:
                 print(f"      {own:5.2f} {part:12s} {sig[:300]}")
 
 
+def fresh(revs: list[str]) -> None:
+    """For each commit: clone, venv, `pip install .` (plain, as the README), the first trial and the
+    second, from the clone's parent folder (not the source tree: the installed package runs)."""
+    repo = Path(__file__).resolve().parents[1]
+    for rev in revs or ["HEAD"]:
+        with tempfile.TemporaryDirectory() as d:
+            clone, env = Path(d) / "clone", {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+            subprocess.run(["git", "clone", "-q", str(repo), str(clone)], check=True)
+            subprocess.run(["git", "-C", str(clone), "checkout", "-q", rev], check=True)
+            venv = clone / ".venv"
+            subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+            env["PATH"] = f"{venv / 'bin'}{os.pathsep}{env['PATH']}"
+            steps = [("install", ["pip", "install", "-q", "."], clone)] + [
+                (name, ["flightstack", "trial", "hover-over-fan", "--out", f"{d}/{name}"], Path(d))
+                for name in ("first", "second")]
+            took = {}
+            for name, cmd, cwd in steps:
+                l0, before = load(), resource.getrusage(resource.RUSAGE_CHILDREN)
+                t0 = time.perf_counter()
+                subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, check=True)
+                took[name] = time.perf_counter() - t0
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+                print(f"{rev} {name}: {took[name]:.1f} s wall, {cpu:.1f} s CPU, load {l0}-{load()}", flush=True)
+        print(f"install_and_first_s={took['install'] + took['first']:.1f}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("trees", nargs="*", type=Path)
@@ -129,8 +161,12 @@ def main() -> None:
                     help="the precompile's parts (world, controller, frame, gated, quiet; default all), in this order")
     ap.add_argument("--precompile", action="store_true", help="time the precompile alone (cold), not the trial")
     ap.add_argument("--top", type=int, default=25, help="with --compiles: how many of the largest to list")
+    ap.add_argument("--install", nargs="*", metavar="REV",
+                    help="a fresh clone and venv per commit: `pip install .`, the first trial, the second")
     a = ap.parse_args()
-    if a.compiles is not None:
+    if a.install is not None:
+        fresh(a.install)
+    elif a.compiles is not None:
         compiles(a.compiles, a.top)
     else:
         timings([t.resolve() for t in a.trees] or [Path(__file__).resolve().parents[1]], a.precompile)
