@@ -47,7 +47,21 @@ def shutdown(pool: ProcessPoolExecutor) -> None:
     """The pool's workers, then the fork server that forked them (it holds the warm process's
     memory, and a sweep leaves no process behind)."""
     pool.shutdown(wait=True, cancel_futures=True)
-    forkserver._forkserver._stop()  # the stop multiprocessing's own tests use: closes its pipe, reaps it
+    _stop_fork_server()
+
+
+def _stop_fork_server() -> None:
+    """The stop multiprocessing's own tests use (closes the fork server's "alive" pipe, which ends it,
+    then reaps it), safe to repeat after one that a Ctrl-C or SIGTERM cut short: its handler, run
+    inside that stop, leaves the pipe closed and the server not yet marked reaped, and the stop in
+    the sweep's `finally` would close the pipe again (a TypeError, exit 1 instead of 130)."""
+    server = forkserver._forkserver
+    if server._forkserver_pid is not None and server._forkserver_alive_fd is None:
+        server._forkserver_alive_fd = os.open(os.devnull, os.O_RDONLY)  # closed in the pipe's place
+    try:
+        server._stop()
+    except ChildProcessError:  # the cut-short stop had reaped it already
+        server._forkserver_pid = server._forkserver_address = None
 
 
 def stop(pool: ProcessPoolExecutor) -> None:

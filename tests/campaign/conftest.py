@@ -39,7 +39,7 @@ def interrupted_sweep():
         try:
             deadline = time.monotonic() + 300  # guard only (a cold numba cache compiles first)
             while not store.done() and proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.05)
+                time.sleep(0.005)  # soon after the first record: a task takes ~10-100 ms
             workers = workers_of(proc.pid)
             proc.send_signal(signum)
             _, err = proc.communicate(timeout=60)

@@ -9,6 +9,8 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 from mission.campaign import local_pool, runner
 from mission.campaign.table import Task
 
@@ -68,3 +70,21 @@ def test_the_spec_is_checked_on_a_worker_and_the_sweep_imports_no_simulation(tmp
     flown = sweep(good)
     assert flown.stdout.split()[-3:] == ["0", "False", "False"], flown.stderr
     assert (tmp_path / "good" / "table.parquet").is_file()
+
+
+@pytest.mark.parametrize("reaped", [False, True], ids=["before-its-wait", "after-its-wait"])
+def test_a_stop_cut_short_by_a_signal_is_finished_by_the_next_one(reaped):
+    # what a Ctrl-C or SIGTERM handled inside the stop leaves (the sweep's interrupt handler raising in
+    # multiprocessing's _stop_unlocked): the "alive" pipe closed, the server not marked reaped, and
+    # either not reaped yet or reaped by that stop's wait just before the handler ran
+    pool = local_pool.start(1)
+    server = pool.submit(os.getppid).result()
+    pool.shutdown(wait=True)
+    fs = local_pool.forkserver._forkserver
+    os.close(fs._forkserver_alive_fd)
+    fs._forkserver_alive_fd = None
+    if reaped:
+        os.waitpid(fs._forkserver_pid, 0)
+    local_pool.stop(pool)  # the sweep's `finally`
+    assert fs._forkserver_pid is None and not os.path.exists(f"/proc/{server}")  # ended and reaped
+    local_pool.stop(pool)  # and again: nothing left to stop

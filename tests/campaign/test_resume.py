@@ -72,7 +72,9 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupted_sweep_resumes_without_flying_a_finished_run_again(tmp_path, tiny_spec, signum, interrupted_sweep):
-    spec_path = tiny_spec(2, ["thrust"])  # 2 plate heights x 2 seeds = 4 tasks
+    # 2 plate heights x 6 seeds = 12 tasks, ~15 ms each on 2 free cores: the signal, sent once the first
+    # is recorded, lands with some still to fly (with 4, a fast machine had recorded all of them)
+    spec_path = tiny_spec(6, ["thrust"])
     tasks = runner.tasks_of(spec.load(spec_path))
     out = tmp_path / "out"
     store = Store(out)
