@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
-
 from operator import itemgetter
+from pathlib import Path
 
 import numpy as np
 
-from mission.fastmav import HotMessage
+from mission.fastmav import HOT, HotMessage
 from mission.mavlink2 import mavutil
 from mission.record import Series
 
@@ -70,20 +69,16 @@ class _Stream:
 TYPES = frozenset({"LOCAL_POSITION_NED", "ATT_POS_MOCAP", "ATTITUDE", "POSITION_TARGET_LOCAL_NED", "NAMED_VALUE_FLOAT", "STATUSTEXT"})
 
 
-def _places(cls, *names: str) -> itemgetter:
-    """The fields `names` of a mission.fastmav HotMessage's values (the payload in wire order)."""
-    return itemgetter(*(cls.ordered_fieldnames.index(n) for n in names))
-
-
-# per hot message: its time_boot_ms and the values a stream keeps, read from a HotMessage's values
-# without an attribute per field (a hundred messages a simulated second each, in a trial's station)
-_HOT = {
-    "ATTITUDE": _places(MAV.MAVLink_attitude_message, "time_boot_ms", "roll", "pitch", "yaw"),
-    "LOCAL_POSITION_NED": _places(MAV.MAVLink_local_position_ned_message, "time_boot_ms", "x", "y", "z"),
-    "POSITION_TARGET_LOCAL_NED": _places(MAV.MAVLink_position_target_local_ned_message, "time_boot_ms", "x", "y", "z",
-                                         "type_mask"),
-    "NAMED_VALUE_FLOAT": _places(MAV.MAVLink_named_value_float_message, "time_boot_ms", "name", "value"),
+# per hot message: its time_boot_ms and the values a stream keeps, read from a mission.fastmav
+# HotMessage's values (the payload in the wire order of its layout) without an attribute per field
+# (a hundred messages a simulated second each, in a trial's station)
+_KEPT = {
+    "ATTITUDE": ("time_boot_ms", "roll", "pitch", "yaw"),
+    "LOCAL_POSITION_NED": ("time_boot_ms", "x", "y", "z"),
+    "POSITION_TARGET_LOCAL_NED": ("time_boot_ms", "x", "y", "z", "type_mask"),
+    "NAMED_VALUE_FLOAT": ("time_boot_ms", "name", "value"),
 }
+_HOT = {layout.kind: itemgetter(*(layout.index[n] for n in _KEPT[layout.kind])) for layout in HOT.values()}
 
 
 class Collector:
