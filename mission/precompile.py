@@ -14,7 +14,8 @@ what joins the two halves, from their cache: the lockstep frame (`run_frame`), t
 entry of a vehicle (sitl.process.build_sim) besides the intake and the World's and the
 controller's own; once, not in each of the trial's two vehicles as they start side by side.
 Beside it, in the other process, the SITL's mocap input's intake (`deliver_gated` with its state,
-which no frame calls), while the caller's own preparation (`meanwhile`) runs too. A run flown
+which no frame calls) and then the vehicle's battery count (which its power intake calls from
+Python), while the caller's own preparation (`meanwhile`) runs too. A run flown
 in-process (`trial --direct`, every sweep's) also flies quiet frames (sitl/quiet.py `run_quiet`,
 the commander's hold and the recorder compiled): a third stage compiles those, after the join
 whose frame they call. A warm cache costs one index read. Measured cold (bench/coldstart.py;
@@ -154,6 +155,19 @@ def _gated() -> None:
     deliver_gated.compile((KERNEL_TYPE, FRAME_TYPE, stamp, state))
 
 
+def _battery() -> None:
+    """The vehicle's battery count (flightstack/health/battery.py `count_step`), which the SITL's
+    power intake calls from Python every frame (VehicleHealth.on_power) and no compiled frame does:
+    beside the join, where the mocap input's intake leaves its core free. Before this part each
+    vehicle of a cold first trial over MAVLink compiled it as it started, both at once."""
+    from flightstack.health.battery import BatteryMonitor
+    from flightstack.health.params import FAILSAFE_PARAMS
+    from flightstack.params import ParamTable
+    from flightstack.types import PowerSample
+
+    BatteryMonitor(ParamTable(FAILSAFE_PARAMS)).count(PowerSample(1_000, 11.1, 1.0))  # its BATT_ limits, as a vehicle's
+
+
 def _quiet() -> None:
     """The quiet frames of a run flown in-process (sitl/quiet.py run_quiet and its callees: the
     commander's hold and carrot, the battery count, the recorder), as a sweep worker's warm-up
@@ -164,15 +178,15 @@ def _quiet() -> None:
 
 
 # on two processes: the halves side by side, then what joins them (run_frame), from their cache (all of it needs
-# both), beside the mocap input's intake, then for runs flown in-process their quiet frames, which call the
-# join's frame;
+# both), beside the mocap input's intake and then the battery count, then for runs flown in-process their quiet
+# frames, which call the join's frame;
 # bench/coldstart.py --compiles runs the parts in this order in one process
 # what the newcomer waits for, and why (measured: docs/architecture.md "The first run and the trial
 # over MAVLink")
 PROGRESS = ("first run on this machine: numba compiles the simulation and the flight stack to machine code, once "
             "(cached next to the sources: later runs load it in about a second); 60-75 s of CPU on 2 processes, "
             "about 30-35 s on 2 free cores, longer on a busy machine...")
-STAGES = ((_world, _controller), (_frame, _gated))
+STAGES = ((_world, _controller), (_frame, _gated, _battery))
 QUIET_STAGE = (_quiet,)
 PARTS = tuple(part for stage in STAGES for part in stage) + QUIET_STAGE
 

@@ -14,10 +14,11 @@ from mission import precompile
 def test_the_join_runs_after_both_halves_and_every_part_once():
     halves, join = precompile.STAGES
     assert {p.__name__ for p in halves} == {"_world", "_controller"}
-    assert [p.__name__ for p in join] == ["_frame", "_gated"]  # run_frame beside the mocap input's intake
+    # run_frame beside the mocap input's intake, and then the battery count the vehicle's Python calls
+    assert [p.__name__ for p in join] == ["_frame", "_gated", "_battery"]
     assert [p.__name__ for p in precompile.QUIET_STAGE] == ["_quiet"]  # a stage of its own, after the join
     assert precompile.PARTS[-1] is precompile._quiet
-    assert len(set(precompile.PARTS)) == len(precompile.PARTS) == 5
+    assert len(set(precompile.PARTS)) == len(precompile.PARTS) == 6
 
 
 def test_each_part_runs_its_entries_as_python():
@@ -35,5 +36,5 @@ def test_each_part_runs_its_entries_as_python():
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     *names, quiet_runs = done.stdout.split()
-    assert names == ["world", "controller", "frame", "gated", "quiet"]
+    assert names == ["world", "controller", "frame", "gated", "battery", "quiet"]
     assert int(quiet_runs) >= 1  # the quiet part flies quiet frames: run_quiet compiles
