@@ -56,22 +56,30 @@ class Protocol:
         stays nose-up positive."""
         return 1.0 if self.flight else -1.0
 
-    # the world's modules are imported where needed: building the CLI must not pay numba's import
+    # the world's modules are imported where needed: building the CLI must not pay numba's import, and
+    # a fan trial's timeline none at all (sitl/environment/fan_params.py: its parent starts the vehicles sooner)
 
     @cached_property
     def _params(self) -> np.ndarray:
-        from sitl.environment import fan, plate
-
+        """The disturbance's parameters: the fan's schedule fields, or the plate's whole array."""
         changes = dict(self.world)
-        return fan.load_fan_params("fan", changes) if self.disturbance == "fan" else plate.load_plate_params("plate", changes)
+        if self.disturbance == "fan":
+            from sitl.environment import fan_params
+
+            return fan_params.schedule_params("fan", changes)
+        from sitl.environment import plate
+
+        return plate.load_plate_params("plate", changes)
 
     @property
     def run_s(self) -> float:
         """One run, start to start: the fan schedule with its trailing settled air, or one plate cycle."""
-        from sitl.environment import fan, plate
-
         if self.disturbance == "fan":
-            return int(fan.fan_schedule_duration_us(self._params)) * 1e-6
+            from sitl.environment import fan_params
+
+            return int(fan_params.schedule_duration_us(self._params)) * 1e-6
+        from sitl.environment import plate
+
         return int(plate.plate_cycle_duration_us(self._params)) * 1e-6
 
     @cached_property
@@ -88,9 +96,14 @@ class Protocol:
     def before(self) -> tuple[float, float]:
         """Window before each disturbance (the reference for the net-thrust rise), s from its start:
         the settled air that ends the previous run (the fan's settle time, the plate's wait out)."""
-        from sitl.environment import fan, plate
+        if self.disturbance == "fan":
+            from sitl.environment.fan_params import P_SETTLE_US
 
-        settle_us = self._params[fan.P_SETTLE_US] if self.disturbance == "fan" else self._params[plate.P_WAIT_US]
+            settle_us = self._params[P_SETTLE_US]
+        else:
+            from sitl.environment.plate import P_WAIT_US
+
+            settle_us = self._params[P_WAIT_US]
         return (float(-settle_us * 1e-6), 0.0)
 
     @property
@@ -122,12 +135,15 @@ class Protocol:
 def _levels(disturbance: str, params: bytes, us: bytes) -> np.ndarray:
     """Protocol.disturbance_level of the disturbance's parameters at the instants `us` (int64), kept
     per parameters and instants: each flight of a sweep's point checks and analyses the same grid
-    (~1.6 ms of compiled calls one by one, twice a task)."""
-    from sitl.environment import fan, plate
-
+    (the plate's ~1.6 ms of compiled calls one by one, twice a task). The fan's schedule as Python
+    (fan_params: the compiled schedule's values)."""
     p, instants = np.frombuffer(params).copy(), np.frombuffer(us, dtype=np.int64)  # writeable, as the compiled calls take it
     if disturbance == "fan":
-        return np.array([fan.fan_schedule_throttle(p, u) for u in instants])
+        from sitl.environment.fan_params import schedule_throttle
+
+        return np.array([schedule_throttle(p, u) for u in instants])
+    from sitl.environment import plate
+
     lead = np.array([plate.plate_lead_offset(p, u) for u in instants])
     return (lead - p[plate.P_S0]) / (p[plate.P_S1] - p[plate.P_S0])
 

@@ -52,42 +52,14 @@ import numpy as np
 from numba import njit
 
 from sitl.borrowed import NO_NRT
-from sitl.config import ConfigError, Spec, load_config
+from sitl.config import load_config
+from sitl.environment.fan_params import (N_PARAMS, P_AZ, P_C, P_COEF_DT, P_D, P_DECAY, P_DRIVE, P_GAIN, P_INV_SHEAR_W,
+                                         P_INV_TIL_D, P_L, P_TAU, P_TI, P_TI0, P_TIL, P_TIS, P_TSW, P_TT, P_UEXIT, P_UT,
+                                         SCHEMA, schedule_duration_us, schedule_throttle, set_schedule)
 from sitl.environment.noise import NoiseBlock, take_row
 from sitl.fastmath import FASTMATH
 
-SCHEMA = {
-    "jet.diameter": Spec("m", positive=True),
-    "jet.test_distance": Spec("m", positive=True),
-    "jet.test_speed": Spec("m/s", positive=True),
-    "jet.mixing_rate": Spec("", positive=True, max=1.0),
-    "jet.turbulence_intensity": Spec("", min=0.0, max=2.0),
-    "jet.exit_intensity": Spec("", min=0.0, max=2.0),
-    "jet.intensity_length": Spec("", positive=True),
-    "jet.shear_intensity": Spec("", min=0.0, max=2.0),
-    "jet.shear_width": Spec("", positive=True),
-    "jet.turbulence_strouhal": Spec("", positive=True),
-    "jet.crosswind_azimuth": Spec("deg", min=0.0, max=90.0),
-    "jet.spinup_time": Spec("s", positive=True),
-    "schedule.step": Spec("", min=0.01, max=1.0),
-    "schedule.step_time": Spec("s", min=0.001),
-    "schedule.top_hold": Spec("s", min=0.0),
-    "schedule.settle_time": Spec("s", min=0.0),
-}
-
 LN2 = math.log(2.0)
-
-# parameter array indices
-P_D, P_L, P_UT, P_C, P_TI, P_TT, P_TAU, P_STEP, P_STEP_US, P_HOLD_US, P_SETTLE_US, P_N_UP, P_UEXIT, P_AZ = range(14)
-P_TI0, P_TIL, P_TIS, P_TSW = range(14, 18)  # exit intensity, its development length (d), shear-layer peak and width
-# fan_step's per-tick constants, computed by it for the tick length P_COEF_DT (NaN at load): spin-up
-# gain 1 - exp(-dt / tau), turbulence decay a = exp(-dt / T) and its drive sqrt(1 - a^2) (two exp
-# and a sqrt a tick otherwise)
-P_COEF_DT, P_GAIN, P_DECAY, P_DRIVE = range(18, 22)
-# jet_speeds' constants (computed at load): the reciprocals of the shear layer's width per sigma
-# and of the intensity's development length, so that a point costs one division (1 / sigma), not five
-P_INV_SHEAR_W, P_INV_TIL_D = range(22, 24)
-N_PARAMS = 24  # P_UEXIT: exit speed, P_TT: turbulence time, both at full throttle (computed at load)
 SQRT_PI = math.sqrt(math.pi)
 SQRT_E = math.sqrt(math.e)  # the normal-probability flank's vorticity thickness, in sigma
 
@@ -106,23 +78,15 @@ NOISE_COLS = 3
 
 
 def load_fan_params(name: str = "fan", overrides: dict | None = None) -> np.ndarray:
-    """Parameter array (indices P_*) from a fan parameter file."""
+    """Parameter array (indices P_*, fan_params) from a fan parameter file."""
     c = load_config(name, SCHEMA, overrides)
-    n_up = round(1.0 / c["schedule.step"])
-    if abs(n_up * c["schedule.step"] - 1.0) > 1e-9:
-        raise ConfigError(f"{name}: 'schedule.step': {c['schedule.step']} must divide 100 % into whole steps")
-    p = np.zeros(N_PARAMS)
+    p = set_schedule(np.zeros(N_PARAMS), c, name)
     p[P_D], p[P_L], p[P_UT] = c["jet.diameter"], c["jet.test_distance"], c["jet.test_speed"]
     p[P_C] = c["jet.mixing_rate"]
     p[P_TI], p[P_TAU] = c["jet.turbulence_intensity"], c["jet.spinup_time"]
     p[P_TI0], p[P_TIL], p[P_TIS] = c["jet.exit_intensity"], c["jet.intensity_length"], c["jet.shear_intensity"]
     p[P_TSW] = c["jet.shear_width"]
     p[P_AZ] = c["jet.crosswind_azimuth"]
-    p[P_STEP] = c["schedule.step"]
-    p[P_STEP_US] = round(c["schedule.step_time"] * 1e6)
-    p[P_HOLD_US] = round(c["schedule.top_hold"] * 1e6)
-    p[P_SETTLE_US] = round(c["schedule.settle_time"] * 1e6)
-    p[P_N_UP] = n_up
     p[P_INV_SHEAR_W] = 1.0 / (p[P_TSW] * SQRT_E)
     p[P_INV_TIL_D] = 1.0 / (p[P_TIL] * p[P_D])
     p[P_UEXIT] = p[P_UT] / centreline_ratio(p, p[P_L])
@@ -348,29 +312,9 @@ def fan_set_deflection(state, params, hub, wake, induced, radius):
         state[S_BEND + k] = slope * (wake[k] - along * state[S_AXIS + k])
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def fan_schedule_throttle(params, elapsed_us):
-    """Throttle fraction 0..1 of the step schedule `elapsed_us` after it started (0 after its end)."""
-    step_us = np.int64(params[P_STEP_US])
-    n_up = np.int64(params[P_N_UP])
-    up_end = n_up * step_us
-    hold_end = up_end + np.int64(params[P_HOLD_US])
-    down_end = hold_end + (n_up - 1) * step_us
-    if elapsed_us < 0 or elapsed_us >= down_end:
-        return 0.0
-    if elapsed_us < up_end:
-        return (elapsed_us // step_us + 1) * params[P_STEP]
-    if elapsed_us < hold_end:
-        return 1.0
-    return (n_up - 1 - (elapsed_us - hold_end) // step_us) * params[P_STEP]
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def fan_schedule_duration_us(params):
-    """Length (us) of one schedule run including its trailing settled air."""
-    step_us = np.int64(params[P_STEP_US])
-    n_up = np.int64(params[P_N_UP])
-    return (2 * n_up - 1) * step_us + np.int64(params[P_HOLD_US]) + np.int64(params[P_SETTLE_US])
+# the schedule's integer-time functions, compiled here for the world from fan_params' plain ones
+fan_schedule_throttle = njit(cache=True, error_model="numpy", fastmath=FASTMATH)(schedule_throttle)
+fan_schedule_duration_us = njit(cache=True, error_model="numpy", fastmath=FASTMATH)(schedule_duration_us)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, **NO_NRT)

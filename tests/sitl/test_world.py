@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sitl.config import ConfigError
-from sitl.environment.fan import P_STEP_US
+from sitl.environment.fan_params import P_STEP_US
 from sitl.physics import layout as L
 from sitl.physics.rotor import ground_effect, hover_induced
 from sitl.world import TARE_US, World, world_tick
