@@ -71,7 +71,9 @@ def fly_job(job: Job, on_run: Callable[[int], None]) -> Record:
     speed = SITL_SPEED if job.mocap == "internal" else CHAIN_SPEED
     with tempfile.TemporaryDirectory() as tmp:
         logs = str(Path(job.out or tmp) / f"logs-{job.mode}")
-        with trial_vehicle.over_mavlink(protocol, job.seed, speed, logs, job.settings, job.mocap, job.ulog) as v:
+        # the mode's parameters from the vehicle's first frame, as in process (trial_vehicle.over_mavlink)
+        with trial_vehicle.over_mavlink(protocol, job.seed, speed, logs, job.settings, job.mocap, job.ulog,
+                                        script.mode_params(job.mode)) as v:
             return script.fly(v, protocol, job.mode, job.runs, on_run, params)
 
 

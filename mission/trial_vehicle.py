@@ -10,7 +10,7 @@ import socket
 import subprocess
 import tempfile
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -150,15 +150,19 @@ class TrialVehicle:
 
 
 def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, world: Settings = Settings(),
-                 mocap: str = "internal", ulog: bool = False) -> TrialVehicle:
+                 mocap: str = "internal", ulog: bool = False, first: Mapping[str, float] | None = None) -> TrialVehicle:
     """A `flightstack sitl` process of the trial's vehicle, sending to a free loopback port; the
     vehicle's own logs go to `log_dir`: its .tlog of every message and, with `ulog`, its .ulg of
     every loop signal (left out by default: writing it was ~45 % of the vehicle's frame). The
     world's overrides go on its command line (`--set`), a locked rig as `--lock-level`.
     mocap "natnet": its position comes only through its NatNet server and a `flightstack mocap-bridge`.
     Also on its command line: the script's first hold (the vehicle holds at ARM_AT_US however late
-    the station's own SIM_HOLD_AT comes) and the flow control, from its first frame; the station
-    fails any wait once a message is missing from the vehicle's sequence."""
+    the station's own SIM_HOLD_AT comes), the flow control, and `first`, parameters in effect from
+    its first frame as they are in an in-process vehicle (the mode's: the script's own set of them
+    over the link lands wherever the vehicle's clock is by then, before the first hold or at it,
+    and a classic vehicle that left the thrust loop at its arming instant flew another flight than
+    one that left it disarmed); the station fails any wait once a message is missing from the
+    vehicle's sequence."""
     gs = GroundStation.open("udpin:127.0.0.1:0", lossless=True, ack_us=ACK_EVERY_US)
     # 100 Hz telemetry from a SITL many times faster than real time comes in bursts that overflow
     # the default socket buffer (~200 kB, a few hundred datagrams): dropped acks cost a resend
@@ -166,7 +170,8 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, worl
     port = gs.conn.port.getsockname()[1]
     stderr = tempfile.TemporaryFile()
     chain = _mocap_chain() if mocap == "natnet" else None
-    cmd, env = child.flightstack(*vehicle_args(protocol, seed, speed, port, log_dir, world, ulog), *(chain[0] if chain else ()))
+    cmd, env = child.flightstack(*vehicle_args(protocol, seed, speed, port, log_dir, world, ulog, first),
+                                 *(chain[0] if chain else ()))
     proc = subprocess.Popen(cmd, env={**CHILD_ENV, **env}, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr)
     # a vehicle that crashed or was stopped ends the station's wait at once, not after STEP_TIMEOUT_S
     gs.alive = lambda: proc.poll() is None
@@ -194,11 +199,13 @@ def over_mavlink(protocol: Protocol, seed: int, speed: float, log_dir: str, worl
 
 
 def vehicle_args(protocol: Protocol, seed: int, speed: float, port: int, log_dir: str, world: Settings,
-                 ulog: bool) -> list[str]:
-    """`flightstack sitl`'s arguments for a trial's vehicle sending to the station's loopback `port`."""
+                 ulog: bool, first: Mapping[str, float] | None = None) -> list[str]:
+    """`flightstack sitl`'s arguments for a trial's vehicle sending to the station's loopback `port`;
+    `first`: parameters in effect from its first frame."""
+    sets = {script.HOLD: script.ARM_AT_US * 1e-6, "SIM_ACK_LEAD": ACK_LEAD_S, **(first or {})}
     return ["sitl", "--vehicle", protocol.vehicle, "--seed", str(seed), "--speed", str(speed),
             "--mavlink", f"udpout:127.0.0.1:{port}", "--log-dir", log_dir, *([] if ulog else ["--no-ulog"]),
-            "--param", f"{script.HOLD}={script.ARM_AT_US * 1e-6:g}", "--param", f"SIM_ACK_LEAD={ACK_LEAD_S:g}",
+            *(a for name, value in sets.items() for a in ("--param", f"{name}={value:g}")),
             *world.cli(), *(["--lock-level"] if protocol.lock_level else [])]
 
 
