@@ -16,6 +16,8 @@ from typing import Mapping
 
 import numpy as np
 
+from sitl.environment import fan_params  # numba-free: a fan trial's timeline imports no numba
+
 HOVER_ALT_M = 1.0  # chosen: the paper gives no hover height over the fan; 1 m keeps the quad in the jet
 OPEN_LOOP = "open-loop"  # the mode name of the fixed-command runs
 LIMIT_TOLERANCE_DEG = 0.5  # chosen: "reached the stop" = within 0.5 deg of the deflection limit
@@ -56,16 +58,14 @@ class Protocol:
         stays nose-up positive."""
         return 1.0 if self.flight else -1.0
 
-    # the world's modules are imported where needed: building the CLI must not pay numba's import, and
-    # a fan trial's timeline none at all (sitl/environment/fan_params.py: its parent starts the vehicles sooner)
+    # the world's compiled modules are imported where needed: building the CLI must not pay numba's import,
+    # and a fan trial's timeline does without them (fan_params: its parent starts the vehicles sooner)
 
     @cached_property
     def _params(self) -> np.ndarray:
         """The disturbance's parameters: the fan's schedule fields, or the plate's whole array."""
         changes = dict(self.world)
         if self.disturbance == "fan":
-            from sitl.environment import fan_params
-
             return fan_params.schedule_params("fan", changes)
         from sitl.environment import plate
 
@@ -75,8 +75,6 @@ class Protocol:
     def run_s(self) -> float:
         """One run, start to start: the fan schedule with its trailing settled air, or one plate cycle."""
         if self.disturbance == "fan":
-            from sitl.environment import fan_params
-
             return int(fan_params.schedule_duration_us(self._params)) * 1e-6
         from sitl.environment import plate
 
@@ -97,13 +95,11 @@ class Protocol:
         """Window before each disturbance (the reference for the net-thrust rise), s from its start:
         the settled air that ends the previous run (the fan's settle time, the plate's wait out)."""
         if self.disturbance == "fan":
-            from sitl.environment.fan_params import P_SETTLE_US
-
-            settle_us = self._params[P_SETTLE_US]
+            settle_us = self._params[fan_params.P_SETTLE_US]
         else:
-            from sitl.environment.plate import P_WAIT_US
+            from sitl.environment import plate
 
-            settle_us = self._params[P_WAIT_US]
+            settle_us = self._params[plate.P_WAIT_US]
         return (float(-settle_us * 1e-6), 0.0)
 
     @property
@@ -139,9 +135,7 @@ def _levels(disturbance: str, params: bytes, us: bytes) -> np.ndarray:
     (fan_params: the compiled schedule's values)."""
     p, instants = np.frombuffer(params).copy(), np.frombuffer(us, dtype=np.int64)  # writeable, as the compiled calls take it
     if disturbance == "fan":
-        from sitl.environment.fan_params import schedule_throttle
-
-        return np.array([schedule_throttle(p, u) for u in instants])
+        return np.array([fan_params.schedule_throttle(p, u) for u in instants])
     from sitl.environment import plate
 
     lead = np.array([plate.plate_lead_offset(p, u) for u in instants])

@@ -73,6 +73,9 @@ def fly(v: Vehicle, protocol: Protocol, mode: str, runs: int, on_run: Callable[[
     sends = range(runs) if fan else range(1)
     end_us = FIRST_START_US + runs * run_us + TAIL_US
     holds = [ARM_AT_US, *(FIRST_START_US + k * run_us - SLOT_MARGIN_US for k in sends), end_us]
+    # the mode's parameters before the clock runs: an in-process vehicle's has not; a MAVLink job's
+    # vehicle has them on its command line already (mission/trial_vehicle.py `over_mavlink`'s `first`),
+    # so this set lands as a repeat of the same values, wherever its clock is by then
     for name, value in mode_params(mode).items():
         v.set_param(name, value)
     v.set_param(HOLD, holds[0] * 1e-6)

@@ -46,6 +46,7 @@ P_COEF_DT, P_GAIN, P_DECAY, P_DRIVE = range(18, 22)
 P_INV_SHEAR_W, P_INV_TIL_D = range(22, 24)
 N_PARAMS = 24  # P_UEXIT: exit speed, P_TT: turbulence time, both at full throttle (computed at load)
 
+
 def set_schedule(p: np.ndarray, c: dict, name: str) -> np.ndarray:
     """The schedule's fields of the array p from the file's values c (load_config's); p. ConfigError
     when its step does not divide 100 % into whole steps."""
